@@ -1,0 +1,112 @@
+#!/usr/bin/env bash
+# Idempotent bootstrap of the DPS suite on a machine with Python 3.11 and no ROS install:
+#   1. system tools (cmake, g++, make; apt-get when root),
+#   2. .venv/ with Python 3.11 and every Python package pinned in requirements.lock,
+#   3. the one repair of the ROS wheels' CMake export files,
+#   4. colcon build of ros2_ws/ (dps_msgs, dps_sim, dps_control, dps_tools).
+# Each step records a stamp; a second run with nothing changed redoes nothing and says so.
+# Any failure prints one line naming the step (details in log/setup/<step>.log) and exits 1.
+set -euo pipefail
+REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+VENV="$REPO/.venv"
+LOGDIR="$REPO/log/setup"
+mkdir -p "$LOGDIR"
+QUIET=${DPS_SETUP_QUIET:-0}
+
+say() { [ "$QUIET" = 1 ] || echo "setup: $*"; }
+fail() { echo "setup: FAILED at step '$1': $2" >&2; exit 1; }
+run_step() {  # run_step NAME CMD...: run, log, fail loudly with the last log line
+  local name="$1"; shift
+  if ! "$@" >"$LOGDIR/$name.log" 2>&1; then
+    local last; last=$(grep -v '^\s*$' "$LOGDIR/$name.log" | tail -n 1 | cut -c1-200)
+    fail "$name" "${last:-no output} (full log: log/setup/$name.log)"
+  fi
+}
+hash_of() { sha256sum "$@" | sha256sum | cut -c1-16; }
+
+# --- 1. Python 3.11 -------------------------------------------------------------------------
+PY="${DPS_PYTHON:-}"
+if [ -z "$PY" ]; then
+  for c in python3.11 python3; do
+    if command -v "$c" >/dev/null 2>&1 && "$c" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' 2>/dev/null; then
+      PY="$(command -v "$c")"; break
+    fi
+  done
+fi
+[ -n "$PY" ] || fail python "no Python 3.11 interpreter found (ROS 2 Jazzy wheels are cp311 only; set DPS_PYTHON=/path/to/python3.11)"
+"$PY" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' || fail python "$PY is not Python 3.11"
+"$PY" -c 'import venv, ensurepip' 2>/dev/null || fail python "$PY lacks the venv/ensurepip modules (Debian: apt-get install python3.11-venv)"
+
+# --- 2. system packages ---------------------------------------------------------------------
+missing=()
+command -v cmake >/dev/null 2>&1 || missing+=(cmake)
+command -v g++ >/dev/null 2>&1 || missing+=(g++)
+command -v make >/dev/null 2>&1 || missing+=(make)
+if [ ${#missing[@]} -gt 0 ]; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    say "installing system packages: ${missing[*]}"
+    run_step apt-update apt-get update
+    run_step apt-install env DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends "${missing[@]}"
+  else
+    fail system-packages "missing ${missing[*]}; install them (e.g. sudo apt-get install ${missing[*]}) and re-run"
+  fi
+fi
+
+# --- 3. virtual environment and pinned packages -----------------------------------------------
+if [ ! -x "$VENV/bin/python" ] || ! "$VENV/bin/python" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' 2>/dev/null; then
+  say "creating $VENV with $PY"
+  rm -rf "$VENV"
+  run_step venv "$PY" -m venv "$VENV"
+fi
+LOCK_HASH=$(hash_of "$REPO/requirements.lock")
+if [ "$(cat "$VENV/.dps-lock" 2>/dev/null)" != "$LOCK_HASH" ]; then
+  say "installing pinned Python packages (requirements.lock) into .venv"
+  run_step pip-bootstrap "$VENV/bin/python" -m pip install --disable-pip-version-check pip==26.3
+  run_step pip-install "$VENV/bin/python" -m pip install --disable-pip-version-check -r "$REPO/requirements.lock"
+  run_step pip-check "$VENV/bin/python" -c 'import rclpy, numpy, rosbags, mcap, matplotlib, pytest, yaml, colcon_core'
+  rm -f "$VENV/.dps-cmake-repair"
+  echo "$LOCK_HASH" > "$VENV/.dps-lock"
+else
+  say "Python packages: up to date (requirements.lock unchanged), nothing reinstalled"
+fi
+
+# --- 4. CMake export repair ------------------------------------------------------------------
+# The message wheels' *Export.cmake files name include dirs of the machine that built them.
+if [ ! -f "$VENV/.dps-cmake-repair" ]; then
+  say "repairing the wheels' CMake export files"
+  PYINC=$("$VENV/bin/python" -c "import sysconfig; print(sysconfig.get_paths()['include'])")
+  NPINC=$("$VENV/bin/python" -c "import numpy; print(numpy.get_include())")
+  [ -d "$PYINC" ] || fail cmake-repair "Python headers not found at $PYINC (Debian: apt-get install python3.11-dev)"
+  repair() {
+    grep -rlF --include='*.cmake' '/opt/python/cp311-cp311' "$VENV" | while read -r f; do
+      sed -i -e "s#/opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core/include#$NPINC#g" \
+             -e "s#/opt/python/cp311-cp311/include/python3.11#$PYINC#g" "$f"
+    done
+    ! grep -rlF --include='*.cmake' '/opt/python/cp311-cp311' "$VENV"
+  }
+  run_step cmake-repair repair
+  touch "$VENV/.dps-cmake-repair"
+else
+  say "CMake export repair: already applied"
+fi
+
+# --- 5. colcon build ---------------------------------------------------------------------------
+WS="$REPO/ros2_ws"
+SRC_HASH=$(cd "$WS" && find src -type f ! -name '*.pyc' ! -path '*/__pycache__/*' -print0 | sort -z | xargs -0 sha256sum | sha256sum | cut -c1-16)
+SRC_HASH="$SRC_HASH-$LOCK_HASH"
+if [ "$(cat "$WS/install/.dps-src" 2>/dev/null)" != "$SRC_HASH" ] || [ ! -f "$WS/install/setup.bash" ]; then
+  say "building ros2_ws with colcon"
+  build() {
+    cd "$WS"
+    export AMENT_PREFIX_PATH="$VENV" CMAKE_PREFIX_PATH="$VENV"
+    # shellcheck disable=SC1091
+    . "$VENV/bin/activate"
+    colcon --log-base "$REPO/log/colcon" build --event-handlers console_direct- \
+      --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$VENV/bin/python"
+  }
+  run_step colcon-build build
+  echo "$SRC_HASH" > "$WS/install/.dps-src"
+else
+  say "ros2_ws: up to date (sources unchanged), nothing rebuilt"
+fi
+say "ready. Source scripts/env.sh to use the suite."

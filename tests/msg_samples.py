@@ -1,0 +1,26 @@
+"""One sample value of each dps_msgs type, as plain field dictionaries (shared by tests)."""
+SAMPLES = {
+    "VesselState": dict(step=12345678901, eta=[1.5, -2.25, 0.349], nu=[0.1, -0.02, 0.001],
+                        tau=[2.0e6, -1.5e5, 3.0e6]),
+    "ControlForce": dict(step=42, tau=[2.268e6, -2.272e6, 1.0], tau_cmd=[3.0e6, -9.0e6, 1.0],
+                         saturated=[True, True, False]),
+    "Reference": dict(step=7, eta_d=[10.0, -10.0, 0.349], eta_d_dot=[0.5, -0.5, 0.007],
+                      eta_target=[10.0, -10.0, 0.349], waypoint_index=3, finished=True),
+    "ControllerStatus": dict(step=9, controller="rafc", s=[0.1, -0.2, 0.003],
+                             delta_rc=[1.0e4, -2.0e4, 3.0e5], theta_min=[-2.0e6, -2.0e6, -3.0e6],
+                             theta_max=[2.0e6, 2.0e6, 3.0e6], theta_norm=[1.0e7, 1.1e7, 1.5e7],
+                             projection_active=[False, True, False]),
+    "EnvironmentForce": dict(step=11, wave=[1.5e5, -1.3e5, 4.8e6], wind=[300.0, 20.0, -5.0],
+                             current_velocity=[1.73, 1.0, 0.0]),
+}
+STAMP = (1234, 500000000)
+FRAME = "odom_ned"
+
+
+def fill_rclpy(cls, fields):
+    msg = cls()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = STAMP
+    msg.header.frame_id = FRAME
+    for key, value in fields.items():
+        setattr(msg, key, value)
+    return msg
