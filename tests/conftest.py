@@ -11,7 +11,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 SRC = REPO / "ros2_ws" / "src"
-for pkg in ("dps_sim", "dps_control", "dps_tools"):
+for pkg in ("dps_common", "dps_sim", "dps_control", "dps_tools"):
     path = str(SRC / pkg)
     if path not in sys.path:
         sys.path.insert(0, path)

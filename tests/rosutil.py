@@ -56,3 +56,69 @@ def start(cmd, domain, **kwargs):
 
 def python_cmd(*args):
     return [sys.executable, *args]
+
+
+class RosClient:
+    """An rclpy node of the test process on its own context and domain.
+
+    with RosClient(domain) as ros: ros.node.create_subscription(...); ros.spin_until(pred)
+    """
+
+    def __init__(self, domain, name="test_client"):
+        self.domain = domain
+        self.name = name
+
+    def __enter__(self):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=self.domain)
+        self.node = rclpy.create_node(self.name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        return self
+
+    def spin_until(self, predicate, timeout, procs=()):
+        """Spin until predicate() is true (True), the timeout passes or a process ends (False)."""
+        import time
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return True
+            if any(p.poll() is not None for p in procs):
+                # drain what is already queued, then report
+                for _ in range(50):
+                    self.executor.spin_once(timeout_sec=0.01)
+                return predicate()
+            self.executor.spin_once(timeout_sec=0.05)
+        return predicate()
+
+    def __exit__(self, *exc):
+        import rclpy
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+        return False
+
+
+def finish(proc, timeout=20, grace=10):
+    """Wait up to `grace` s for a child to end by itself, then SIGINT it; return
+    (returncode, stdout, stderr)."""
+    import signal
+    try:
+        proc.wait(timeout=grace)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGINT)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, err = proc.communicate()
+    return proc.returncode, out, err
+
+
+def run_once(cmd, domain, timeout=60):
+    """Run a command to completion on its own domain: (returncode, stdout, stderr)."""
+    res = subprocess.run(cmd, env=ros_env(domain), capture_output=True, text=True,
+                         timeout=timeout)
+    return res.returncode, res.stdout, res.stderr

@@ -1,0 +1,56 @@
+"""Entry-point wrapper shared by every node: init, spin, clean exit, one-line errors."""
+import signal
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+from dps_common.params import ParameterError
+
+
+class RunFailed(RuntimeError):
+    """A node ends the run with an error (message: one line, exit code 1)."""
+
+
+def run(node_class, name, args=None, **kwargs):
+    """Create `node_class(**kwargs)` and spin it until shutdown or until it sets `node.done`.
+
+    Exit codes: 0 on a normal end or Ctrl-C/SIGTERM, 1 when the node raised RunFailed
+    (or set node.failure), 2 for a bad parameter or argument.
+    """
+    def on_sigterm(signum, frame):
+        raise KeyboardInterrupt
+
+    # SIGTERM takes the same clean path as Ctrl-C (rclpy chains to this handler).
+    signal.signal(signal.SIGTERM, on_sigterm)
+    rclpy.init(args=args if args is not None else sys.argv)
+    node = None
+    code = 0
+    try:
+        node = node_class(**kwargs)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and not getattr(node, "done", False):
+            executor.spin_once(timeout_sec=0.5)
+        if getattr(node, "failure", None):
+            raise RunFailed(node.failure)
+    except ParameterError as exc:
+        print(f"{name}: {exc}", file=sys.stderr)
+        code = 2
+    except RunFailed as exc:
+        print(f"{name}: {exc}", file=sys.stderr)
+        code = 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 0
+    finally:
+        # A second Ctrl-C/SIGTERM must not cut the cleanup (e.g. a bag being closed) short.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return code

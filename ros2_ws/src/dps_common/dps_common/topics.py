@@ -1,0 +1,82 @@
+"""Topic names (relative, so a namespace can hold several vessels) and QoS of the suite.
+
+Every suite topic is reliable. `state` and `reference` are transient-local with a history,
+so a node that joins late (a recorder, a controller restarted mid-run) still gets the
+samples the lockstep handshake needs; the path is latched (transient local, depth 1).
+"""
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+STATE = "state"
+TAU = "tau"
+REFERENCE = "reference"
+PATH = "path"
+ODOM = "odom"
+WRENCH = "tau_wrench"
+STATUS = "controller/status"
+ENVIRONMENT = "environment/force"
+CLOCK = "/clock"
+RUN_INFO = "run_info"
+
+EARTH_FRAME = "odom_ned"      # REP-156 draft: earth-fixed NED
+BODY_FRAME = "base_link_fsd"  # REP-156 draft: body forward-starboard-down
+
+
+def stream_qos(depth=1000):
+    """Reliable, transient-local stream (state, tau, reference, status, environment)."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def mirror_qos(depth=1000):
+    """Reliable, volatile, deep history (odom, tau_wrench mirrors of standard types)."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def latched_qos():
+    """Reliable, transient-local, depth 1 (path, run_info)."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def clock_qos():
+    """/clock: reliable, volatile, keep-last 1000 (so a recorder misses no tick)."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def stamp_from_seconds(stamp, seconds):
+    """Fill a builtin_interfaces/Time in place from float seconds (exact for t = k * dt)."""
+    nanoseconds = int(round(seconds * 1e9))
+    stamp.sec, stamp.nanosec = divmod(nanoseconds, 1_000_000_000)
+    return stamp
+
+
+def seconds_from_stamp(stamp):
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+# Every topic of the suite: name -> (ROS type, QoS factory). The recorder records these.
+SUITE_TOPICS = {
+    STATE: ("dps_msgs/msg/VesselState", stream_qos),
+    TAU: ("dps_msgs/msg/ControlForce", stream_qos),
+    REFERENCE: ("dps_msgs/msg/Reference", stream_qos),
+    STATUS: ("dps_msgs/msg/ControllerStatus", stream_qos),
+    ENVIRONMENT: ("dps_msgs/msg/EnvironmentForce", stream_qos),
+    ODOM: ("nav_msgs/msg/Odometry", mirror_qos),
+    WRENCH: ("geometry_msgs/msg/WrenchStamped", mirror_qos),
+    PATH: ("nav_msgs/msg/Path", latched_qos),
+    RUN_INFO: ("std_msgs/msg/String", latched_qos),
+    CLOCK: ("rosgraph_msgs/msg/Clock", clock_qos),
+}
+
+
+def message_class(type_name):
+    """Python class of a ROS type name such as 'dps_msgs/msg/VesselState'."""
+    import importlib
+    package, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)

@@ -1,0 +1,246 @@
+"""Figures for a dynamic-positioning run (matplotlib, Agg canvas, no pyplot, no display).
+
+Every function takes plain arrays and an output path, writes one PNG and returns the path
+(``pathlib.Path``). Figures are built on ``matplotlib.figure.Figure`` with an explicit Agg
+canvas, so no global pyplot state or GUI backend is touched and nothing leaks between calls.
+
+Conventions: time in minutes on the horizontal axis; positions in metres, heading in degrees;
+forces in MN and moments in MN*m. Headings are drawn continuous (unwrapped; waypoint headings
+unwrapped along the table, i.e. shortest turn between rows; each vessel signal shifted by whole
+turns to start within 180 deg of the active waypoint), so a heading near +-180 deg does not
+jump by 360 deg.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+__all__ = ["plot_pose", "plot_xy", "plot_tau", "plot_adaptive", "plot_overlay"]
+
+_DOF_POSE = (("x, north", "m"), ("y, east", "m"), ("psi, heading", "deg"))
+_DOF_FORCE = (("X, surge force", "MN"), ("Y, sway force", "MN"), ("N, yaw moment", "MN m"))
+_DPI = 120
+
+
+def _wrap(a):
+    return np.mod(np.asarray(a, dtype=float) + np.pi, 2.0 * np.pi) - np.pi
+
+
+def _arr(name, value, cols=None, n=None):
+    a = np.asarray(value, dtype=float)
+    if cols is not None and (a.ndim != 2 or a.shape[1] != cols):
+        raise ValueError(f"{name}: expected shape (N, {cols}), got {a.shape}")
+    if cols is None and a.ndim != 1:
+        raise ValueError(f"{name}: expected shape (N,), got {a.shape}")
+    if a.shape[0] == 0:
+        raise ValueError(f"{name}: empty")
+    if n is not None and a.shape[0] != n:
+        raise ValueError(f"{name}: {a.shape[0]} rows but t has {n} samples")
+    return a
+
+
+def _figure(rows, cols=1, size=(10.0, 8.0)):
+    fig = Figure(figsize=size, dpi=_DPI)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(rows, cols, sharex=True, squeeze=False)
+    return fig, axes
+
+
+def _save(fig, out) -> Path:
+    if out is None:
+        raise TypeError("out: output path is required")
+    out = Path(os.fspath(out))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, format="png", dpi=_DPI)
+    return out
+
+
+def _waypoint_steps(path, t_stop):
+    """(time, values (K, 3)) of the raw waypoint table as a step signal up to t_stop."""
+    p = _arr("path", path, 4)
+    tt = np.append(p[:, 0], max(float(t_stop), float(p[-1, 0])))
+    vals = np.vstack([p[:, 1:4], p[-1:, 1:4]])
+    vals[:, 2] = np.unwrap(vals[:, 2])  # shortest turn between successive waypoint headings
+    return tt, vals
+
+
+def _psi_ref_at(path, t):
+    """Unwrapped raw waypoint heading (rad) active at each time t."""
+    p = np.asarray(path, dtype=float)
+    row = np.clip(np.searchsorted(p[:, 0], t, side="right") - 1, 0, p.shape[0] - 1)
+    return np.unwrap(p[:, 3])[row]
+
+
+def _heading_deg(psi, t, path):
+    """Continuous heading (deg): the unwrapped signal, shifted by whole turns so that its
+    first sample lies within 180 deg of the (unwrapped) waypoint heading active then."""
+    u = np.unwrap(np.asarray(psi, dtype=float))
+    ref0 = _psi_ref_at(path, np.asarray(t[:1], dtype=float))[0]
+    u = u - 2.0 * np.pi * np.round((u[0] - ref0) / (2.0 * np.pi))
+    return np.degrees(u)
+
+
+def plot_pose(t, eta, eta_d, path, out) -> Path:
+    """x, y, psi versus time (min), as the paper's Figures 3 and 4.
+
+    eta (N, 3) measured pose; eta_d (N, 3) desired (reference-model) path, drawn dashed, or
+    None; path (M, 4) raw waypoints (time_s, x_m, y_m, psi_rad) drawn as steps.
+    """
+    t = _arr("t", t)
+    eta = _arr("eta", eta, 3, t.size)
+    eta_d = None if eta_d is None else _arr("eta_d", eta_d, 3, t.size)
+    tw, wv = _waypoint_steps(path, t[-1])
+    tm = t / 60.0
+    fig, axes = _figure(3, size=(10.0, 8.5))
+    for i, (name, unit) in enumerate(_DOF_POSE):
+        ax = axes[i, 0]
+        if i < 2:
+            wp, y, yd = wv[:, i], eta[:, i], None if eta_d is None else eta_d[:, i]
+        else:
+            wp = np.degrees(wv[:, 2])
+            y = _heading_deg(eta[:, 2], t, path)
+            yd = None if eta_d is None else _heading_deg(eta_d[:, 2], t, path)
+        ax.step(tw / 60.0, wp, where="post", color="0.55", lw=1.0, label="waypoints (raw)")
+        if yd is not None:
+            ax.plot(tm, yd, "--", color="tab:orange", lw=1.3, label="desired path")
+        ax.plot(tm, y, color="tab:blue", lw=1.0, label="vessel")
+        ax.set_ylabel(f"{name} ({unit})")
+        ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(loc="best", fontsize=8)
+    axes[-1, 0].set_xlabel("time (min)")
+    axes[-1, 0].set_xlim(tm[0], tm[-1])
+    fig.suptitle("Vessel pose versus time")
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def plot_xy(eta, eta_d, path, out) -> Path:
+    """Track in the horizontal plane: y east horizontal, x north vertical, equal aspect."""
+    eta = _arr("eta", eta, 3)
+    eta_d = None if eta_d is None else _arr("eta_d", eta_d, 3)
+    p = _arr("path", path, 4)
+    fig = Figure(figsize=(8.0, 8.0), dpi=_DPI)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    ax.plot(p[:, 2], p[:, 1], "s", color="0.4", ms=5, mfc="none", label="waypoints")
+    if eta_d is not None:
+        ax.plot(eta_d[:, 1], eta_d[:, 0], "--", color="tab:orange", lw=1.3, label="desired path")
+    ax.plot(eta[:, 1], eta[:, 0], color="tab:blue", lw=1.0, label="vessel")
+    ax.plot(eta[0, 1], eta[0, 0], "o", color="tab:green", ms=7, label="start")
+    ax.plot(eta[-1, 1], eta[-1, 0], "X", color="tab:red", ms=8, label="end")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("y, east (m)")
+    ax.set_ylabel("x, north (m)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title("Vessel track (north-east plane)")
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def plot_tau(t, tau, tau_max, out) -> Path:
+    """Control forces X, Y, N versus time with the +-saturation limits as dashed lines."""
+    t = _arr("t", t)
+    tau = _arr("tau", tau, 3, t.size)
+    tmax = np.broadcast_to(np.asarray(tau_max, dtype=float), (3,))
+    tm = t / 60.0
+    fig, axes = _figure(3, size=(10.0, 8.0))
+    for i, (name, unit) in enumerate(_DOF_FORCE):
+        ax = axes[i, 0]
+        ax.plot(tm, tau[:, i] / 1e6, color="tab:blue", lw=0.8, label="tau")
+        for sgn in (1, -1):
+            ax.axhline(sgn * tmax[i] / 1e6, color="tab:red", ls="--", lw=1.0,
+                       label="limit +-tau_max" if sgn == 1 else None)
+        ax.set_ylabel(f"{name} ({unit})")
+        ax.grid(True, alpha=0.3)
+        sat = np.mean(np.abs(tau[:, i]) >= tmax[i] * (1 - 1e-9))
+        ax.set_title(f"saturated {100 * sat:.1f} % of the time", fontsize=9, loc="right")
+    axes[0, 0].legend(loc="upper left", fontsize=8)
+    axes[-1, 0].set_xlabel("time (min)")
+    axes[-1, 0].set_xlim(tm[0], tm[-1])
+    fig.suptitle("Control forces (body frame)")
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def plot_adaptive(t, theta_min, theta_max, theta_norm, bounds=None, out=None) -> Path:
+    """Adaptive fuzzy consequents per DOF: min and max over the 25 rules (left, with the
+    projection bounds dashed when given) and the norm ||theta_i|| (right).
+
+    bounds: None or (delta_min, delta_max), each a scalar or (3,) per DOF, in N / N*m.
+    ``out`` may also be passed as the fifth positional argument when there are no bounds.
+    """
+    if out is None and isinstance(bounds, (str, os.PathLike)):
+        bounds, out = None, bounds
+    if out is None:
+        raise TypeError("plot_adaptive: out (output path) is required")
+    t = _arr("t", t)
+    lo = _arr("theta_min", theta_min, 3, t.size)
+    hi = _arr("theta_max", theta_max, 3, t.size)
+    nm = _arr("theta_norm", theta_norm, 3, t.size)
+    if bounds is not None:
+        bmin = np.broadcast_to(np.asarray(bounds[0], dtype=float), (3,))
+        bmax = np.broadcast_to(np.asarray(bounds[1], dtype=float), (3,))
+    tm = t / 60.0
+    fig, axes = _figure(3, 2, size=(12.0, 8.5))
+    for i, (name, unit) in enumerate(_DOF_FORCE):
+        a0, a1 = axes[i, 0], axes[i, 1]
+        a0.fill_between(tm, lo[:, i] / 1e6, hi[:, i] / 1e6, color="tab:blue", alpha=0.15)
+        a0.plot(tm, hi[:, i] / 1e6, color="tab:blue", lw=1.0, label="max over rules")
+        a0.plot(tm, lo[:, i] / 1e6, color="tab:purple", lw=1.0, label="min over rules")
+        if bounds is not None:
+            a0.axhline(bmax[i] / 1e6, color="tab:red", ls="--", lw=1.0, label="projection bounds")
+            a0.axhline(bmin[i] / 1e6, color="tab:red", ls="--", lw=1.0)
+        a0.set_ylabel(f"theta, {name.split(',')[0]} ({unit})")
+        a0.grid(True, alpha=0.3)
+        a1.plot(tm, nm[:, i] / 1e6, color="tab:green", lw=1.0)
+        a1.set_ylabel(f"||theta||, {name.split(',')[0]} ({unit})")
+        a1.grid(True, alpha=0.3)
+    axes[0, 0].legend(loc="best", fontsize=8)
+    axes[0, 0].set_title("consequent range")
+    axes[0, 1].set_title("consequent vector norm")
+    for ax in axes[-1]:
+        ax.set_xlabel("time (min)")
+        ax.set_xlim(tm[0], tm[-1])
+    fig.suptitle("Adaptive fuzzy parameters per DOF")
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def plot_overlay(runs: Mapping[str, tuple], path, out) -> Path:
+    """Comparison figure: x, y, psi versus time (min) of several runs over the raw waypoints.
+
+    runs maps label -> (t (N,), eta (N, 3)); the runs may have different lengths.
+    """
+    if not runs:
+        raise ValueError("runs: empty")
+    data = {}
+    t_stop = -np.inf
+    t_start = np.inf
+    for label, (t, eta) in runs.items():
+        t = _arr(f"runs[{label!r}] t", t)
+        eta = _arr(f"runs[{label!r}] eta", eta, 3, t.size)
+        data[label] = (t, eta)
+        t_stop, t_start = max(t_stop, t[-1]), min(t_start, t[0])
+    tw, wv = _waypoint_steps(path, t_stop)
+    fig, axes = _figure(3, size=(11.0, 8.5))
+    for i, (name, unit) in enumerate(_DOF_POSE):
+        ax = axes[i, 0]
+        wp = wv[:, i] if i < 2 else np.degrees(wv[:, 2])
+        ax.step(tw / 60.0, wp, where="post", color="k", ls="--", lw=1.0, label="waypoints (raw)")
+        for label, (t, eta) in data.items():
+            y = eta[:, i] if i < 2 else _heading_deg(eta[:, 2], t, path)
+            ax.plot(t / 60.0, y, lw=0.9, label=str(label))
+        ax.set_ylabel(f"{name} ({unit})")
+        ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(loc="best", fontsize=8, ncol=min(len(data) + 1, 6))
+    axes[-1, 0].set_xlabel("time (min)")
+    axes[-1, 0].set_xlim(t_start / 60.0, t_stop / 60.0)
+    fig.suptitle("Controller comparison: vessel pose versus time")
+    fig.tight_layout()
+    return _save(fig, out)

@@ -1,0 +1,99 @@
+"""Scenarios of the paper (spec section 5) and the in-memory closed loop (no ROS).
+
+`run_core` steps exactly what the ROS lockstep loop steps, in the same order and with the
+same floating-point operations: for k = 0 .. n-1 the controller sees the published state of
+step k (heading wrapped, as plant_node publishes it) and the reference of step k, and the
+plant integrates the saturated tau_k. A recorded lockstep run of the same scenario and seed
+therefore equals this run bit for bit.
+"""
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from dps_control.controllers import make_controller
+from dps_control.paths import ReferenceGenerator, case_duration, case_path
+from dps_sim.environment import EnvironmentConfig
+from dps_sim.plant import Plant, PlantConfig
+from dps_sim.vessel import NC_D, NC_M, NC_TAU_MAX, wrap_angle
+
+CASES = ("case1", "case2")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One case study: path table (time_s, x_m, y_m, psi_rad), duration, seas, uncertainty."""
+    name: str
+    path: np.ndarray
+    duration_s: float
+    environment: EnvironmentConfig = field(default_factory=EnvironmentConfig)
+    uncertainty: float = 0.0
+    dt: float = 0.1
+
+    @property
+    def n_steps(self):
+        return int(round(self.duration_s / self.dt))
+
+    def plant_config(self):
+        return PlantConfig(dt=self.dt, uncertainty=self.uncertainty, environment=self.environment)
+
+
+def scenario(case, **changes):
+    """Scenario 'case1' (Table 3, 8700 s, Table 2 seas) or 'case2' (Table 5, 10800 s + tail,
+    seas plus +-20 % parameter uncertainty). Keyword arguments replace fields."""
+    key = case if isinstance(case, str) else f"case{int(case)}"
+    if key not in CASES:
+        raise ValueError(f"unknown case {case!r}; expected 1, 2, case1 or case2")
+    base = Scenario(name=key, path=case_path(key), duration_s=float(case_duration(key)),
+                    uncertainty=0.2 if key == "case2" else 0.0)
+    return replace(base, **changes)
+
+
+def observed_eta(eta):
+    """eta as plant_node publishes it: heading wrapped to (-pi, pi]."""
+    out = np.array(eta, dtype=float)
+    out[..., 2] = wrap_angle(out[..., 2])
+    return out
+
+
+def run_core(sc, controller="rafc", seeds=(0,), n_steps=None, controller_params=None):
+    """Closed loop of `sc` with `controller` for B = len(seeds) vessels (batch form).
+
+    Returns a dict of arrays: t (n+1,), eta, nu (B, n+1, 3) for the states 0..n; for the
+    steps 0..n-1: tau, tau_cmd (B, n, 3), saturated (B, n, 3), eta_d, eta_d_dot,
+    eta_target (n, 3), waypoint_index (n,), and status entries theta_min/max/norm, s,
+    delta_rc (B, n, 3).
+    """
+    seeds = [int(s) for s in np.atleast_1d(seeds)]
+    n = sc.n_steps if n_steps is None else int(n_steps)
+    B = len(seeds)
+    plant = Plant(sc.plant_config(), seeds)
+    ctrl = make_controller(controller, NC_M, NC_D, NC_TAU_MAX, -NC_TAU_MAX, dt=sc.dt, batch=B,
+                           **(controller_params or {}))
+    gen = ReferenceGenerator(sc.path, sc.dt)
+    out = {
+        "t": np.arange(n + 1) * sc.dt,
+        "eta": np.empty((B, n + 1, 3)), "nu": np.empty((B, n + 1, 3)),
+        "tau": np.empty((B, n, 3)), "tau_cmd": np.empty((B, n, 3)),
+        "saturated": np.empty((B, n, 3), dtype=bool),
+        "eta_d": np.empty((n, 3)), "eta_d_dot": np.empty((n, 3)),
+        "eta_target": np.empty((n, 3)), "waypoint_index": np.empty(n, dtype=np.int64),
+    }
+    status_keys = ("s", "delta_rc", "theta_min", "theta_max", "theta_norm")
+    for key in status_keys:
+        out[key] = np.empty((B, n, 3))
+    for k in range(n):
+        eta = observed_eta(plant.eta)
+        nu = plant.nu.copy()
+        out["eta"][:, k], out["nu"][:, k] = eta, nu
+        ref = gen.advance_to(k)
+        res = ctrl.update(eta, nu, ref.eta_d, ref.eta_d_dot)
+        out["tau"][:, k], out["tau_cmd"][:, k], out["saturated"][:, k] = (
+            res.tau, res.tau_cmd, res.saturated)
+        out["eta_d"][k], out["eta_d_dot"][k] = ref.eta_d, ref.eta_d_dot
+        out["eta_target"][k], out["waypoint_index"][k] = ref.eta_target, ref.index
+        for key in status_keys:
+            out[key][:, k] = res.status[key]
+        plant.step(res.tau)
+    out["eta"][:, n] = observed_eta(plant.eta)
+    out["nu"][:, n] = plant.nu
+    return out

@@ -1,0 +1,161 @@
+"""plant_node over DDS: lockstep stepping, bit-for-bit agreement with the core, rejection of
+bad commands, the realtime watchdog, and refusal of bad parameters."""
+import numpy as np
+import pytest
+
+from rosutil import RosClient, executable, finish, fresh_domain, require_ros, run_once, start
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _ros():
+    require_ros()
+
+
+TAU = [4.0e5, -2.0e5, 1.0e6]
+
+
+def _plant_cmd(*params):
+    cmd = [executable("dps_sim", "plant_node"), "--ros-args"]
+    for p in params:
+        cmd += ["-p", p]
+    return cmd
+
+
+class Echo:
+    """Test controller: answers each state with a fixed tau (or a scripted one per step)."""
+
+    def __init__(self, ros, tau_for_step, answer=lambda step: True):
+        from dps_common import topics
+        from dps_msgs.msg import ControlForce, VesselState
+        self.states = []
+        self.tau_for_step = tau_for_step
+        self.answer = answer
+        self.pub = ros.node.create_publisher(ControlForce, topics.TAU, topics.stream_qos())
+        ros.node.create_subscription(VesselState, topics.STATE, self.on_state,
+                                     topics.stream_qos())
+        self.msg_cls = ControlForce
+
+    def on_state(self, msg):
+        self.states.append(msg)
+        if self.answer(msg.step):
+            out = self.msg_cls()
+            out.header.stamp = msg.header.stamp
+            out.step, out.tau = self.tau_for_step(msg.step)
+            self.pub.publish(out)
+
+
+def _core_trajectory(n, tau_for_step, seed, **env):
+    from dps_sim.environment import EnvironmentConfig
+    from dps_sim.plant import Plant, PlantConfig
+    from dps_tools.scenario import observed_eta
+    plant = Plant(PlantConfig(environment=EnvironmentConfig(**env)), [seed])
+    etas, nus = [observed_eta(plant.eta[0])], [plant.nu[0].copy()]
+    for k in range(n):
+        plant.step(np.array(tau_for_step(k)[1]))
+        etas.append(observed_eta(plant.eta[0]))
+        nus.append(plant.nu[0].copy())
+    return np.array(etas), np.array(nus)
+
+
+def test_lockstep_one_step_per_command_and_bit_for_bit_with_core():
+    domain = fresh_domain()
+    n = 300
+    with RosClient(domain) as ros:
+        echo = Echo(ros, lambda k: (k, TAU))
+        proc = start(_plant_cmd("seed:=7", f"duration_s:={n * 0.1}", "wait_for_subscribers:=1"),
+                     domain)
+        ros.spin_until(lambda: len(echo.states) >= n + 1, 60, [proc])
+        rc, out, err = finish(proc)
+    assert rc == 0, err[-800:]
+    steps = [m.step for m in echo.states]
+    assert steps == list(range(n + 1)), "each ControlForce must advance exactly one step"
+    eta = np.array([m.eta for m in echo.states])
+    nu = np.array([m.nu for m in echo.states])
+    core_eta, core_nu = _core_trajectory(n, lambda k: (k, TAU), 7)
+    assert np.array_equal(eta, core_eta) and np.array_equal(nu, core_nu)
+    # applied force reported with the state it produced; stamps are k * dt
+    assert list(echo.states[5].tau) == TAU and list(echo.states[0].tau) == [0.0, 0.0, 0.0]
+    assert echo.states[10].header.stamp.sec == 1 and echo.states[10].header.stamp.nanosec == 0
+    assert "run complete: 300 steps" in err
+
+
+def test_bad_commands_are_rejected_counted_and_the_previous_tau_held():
+    domain = fresh_domain()
+    n = 40
+    other = [1.0e5, 1.0e5, 0.0]
+
+    def script(k):
+        if k == 10:
+            return k, [float("nan"), 0.0, 0.0]
+        return k, (TAU if k < 10 else other)
+
+    wrong_sent = []
+
+    def answer(step):
+        return True
+
+    with RosClient(domain) as ros:
+        echo = Echo(ros, script, answer)
+
+        # additionally send one answer for a wrong step when step 20 arrives
+        def wrong(msg):
+            if msg.step == 20 and not wrong_sent:
+                bad = echo.msg_cls()
+                bad.step, bad.tau = 999, other
+                wrong_sent.append(1)
+                echo.pub.publish(bad)
+        from dps_common import topics
+        from dps_msgs.msg import VesselState
+        ros.node.create_subscription(VesselState, topics.STATE, wrong, topics.stream_qos())
+        proc = start(_plant_cmd("seed:=1", f"duration_s:={n * 0.1}", "wait_for_subscribers:=2"),
+                     domain)
+        ros.spin_until(lambda: len(echo.states) >= n + 1, 60, [proc])
+        rc, out, err = finish(proc)
+    assert rc == 0, err[-800:]
+    by_step = {m.step: m for m in echo.states}
+    assert sorted(by_step) == list(range(n + 1))
+    # the NaN command for step 10 was replaced by the previous valid tau
+    assert list(by_step[11].tau) == TAU
+    assert list(by_step[12].tau) == other
+    assert "non-finite tau" in err and "answering step 999" in err
+    assert "'nonfinite': 1" in err and "'wrong_step': 1" in err
+
+
+def test_lockstep_timeout_stops_the_run_with_an_error():
+    domain = fresh_domain()
+    rc, out, err = run_once(_plant_cmd("startup_timeout_s:=0.5"), domain, timeout=60)
+    assert rc == 1
+    assert "no ControlForce for step 0" in err.strip().splitlines()[-1]
+
+
+def test_realtime_watchdog_zeroes_tau_when_the_controller_goes_silent():
+    domain = fresh_domain()
+    silent_after = 20
+    with RosClient(domain) as ros:
+        echo = Echo(ros, lambda k: (k, TAU), answer=lambda step: step < silent_after)
+        proc = start(_plant_cmd("mode:=realtime", "rate:=10.0", "tau_timeout_s:=0.5",
+                                "duration_s:=8.0", "wait_for_subscribers:=1"), domain)
+        ros.spin_until(lambda: len(echo.states) >= 81, 60, [proc])
+        rc, out, err = finish(proc)
+    assert rc == 0, err[-800:]
+    applied = {m.step: list(m.tau) for m in echo.states}
+    early = [applied[k] for k in range(5, silent_after) if k in applied]
+    late = [applied[k] for k in range(silent_after + 10, 80) if k in applied]
+    assert early and all(t == TAU for t in early[3:]), early
+    assert late and all(t == [0.0, 0.0, 0.0] for t in late), late
+    assert err.count("watchdog:") == 1, "the watchdog warns once per episode"
+
+
+@pytest.mark.parametrize("param, needle", [
+    ("dt:=-0.1", "dt"),
+    ("M:=[1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 1.0]", "M"),
+    ("tau_min:=[3.0e6, -1.0, -1.0]", "tau_min"),
+    ("environment.hs:=-0.8", "hs"),
+    ("rate:=.nan", "rate"),
+    ("mode:=fast", "mode"),
+])
+def test_bad_parameters_refuse_to_start_with_one_line(param, needle):
+    rc, out, err = run_once(_plant_cmd(param), fresh_domain(), timeout=60)
+    lines = [line for line in err.strip().splitlines() if line.strip()]
+    assert rc == 2, err
+    assert len(lines) == 1 and needle in lines[0] and "Traceback" not in err, err
