@@ -1,0 +1,208 @@
+"""Controller and waypoint nodes over DDS: one answer per state step, independence from
+arrival order, the full lockstep loop equals the in-memory core run, bad input refused."""
+import numpy as np
+import pytest
+
+from rosutil import RosClient, executable, finish, fresh_domain, require_ros, run_once, start
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _ros():
+    require_ros()
+
+
+def _cmd(pkg, exe, *params):
+    cmd = [executable(pkg, exe), "--ros-args"]
+    for p in params:
+        cmd += ["-p", p]
+    return cmd
+
+
+def _synthetic_inputs(n, seed=3):
+    """States and references of n steps (a wandering vessel near a 10 m step)."""
+    rng = np.random.default_rng(seed)
+    eta = np.cumsum(rng.normal(0, 0.05, (n, 3)), axis=0) * [1, 1, 0.01]
+    nu = rng.normal(0, 0.1, (n, 3)) * [1, 1, 0.01]
+    eta_d = np.tile([10.0, -10.0, 0.349], (n, 1))
+    eta_d_dot = np.zeros((n, 3))
+    return eta, nu, eta_d, eta_d_dot
+
+
+class Driver:
+    """Publishes states/references from the test process and collects the answers."""
+
+    def __init__(self, ros):
+        from dps_common import topics
+        from dps_msgs.msg import ControlForce, ControllerStatus, Reference, VesselState
+        qos = topics.stream_qos()
+        self.VesselState, self.Reference = VesselState, Reference
+        self.pub_state = ros.node.create_publisher(VesselState, topics.STATE, qos)
+        self.pub_ref = ros.node.create_publisher(Reference, topics.REFERENCE, qos)
+        self.answers, self.status = [], []
+        ros.node.create_subscription(ControlForce, topics.TAU, self.answers.append, qos)
+        ros.node.create_subscription(ControllerStatus, topics.STATUS, self.status.append, qos)
+        self.topics = topics
+
+    def state(self, k, eta, nu, dt=0.1):
+        m = self.VesselState()
+        self.topics.stamp_from_seconds(m.header.stamp, k * dt)
+        m.step, m.eta, m.nu = k, list(map(float, eta)), list(map(float, nu))
+        self.pub_state.publish(m)
+
+    def reference(self, k, eta_d, eta_d_dot, dt=0.1):
+        m = self.Reference()
+        self.topics.stamp_from_seconds(m.header.stamp, k * dt)
+        m.step, m.eta_d, m.eta_d_dot = k, list(map(float, eta_d)), list(map(float, eta_d_dot))
+        self.pub_ref.publish(m)
+
+
+def _wait_matched(ros, pub, count=1, timeout=20):
+    return ros.spin_until(lambda: pub.get_subscription_count() >= count, timeout)
+
+
+@pytest.mark.parametrize("controller", ["rafc", "afc", "fuzzy", "mcf", "pid"])
+def test_each_step_answered_once_independent_of_arrival_order(controller):
+    from dps_control.controllers import make_controller
+    from dps_sim.vessel import NC_D, NC_M, NC_TAU_MAX
+    n = 200
+    eta, nu, eta_d, eta_d_dot = _synthetic_inputs(n)
+    domain = fresh_domain()
+    with RosClient(domain) as ros:
+        drv = Driver(ros)
+        proc = start(_cmd("dps_control", f"{controller}_node"), domain)
+        assert _wait_matched(ros, drv.pub_state) and _wait_matched(ros, drv.pub_ref)
+        for k in range(n):
+            # alternate the arrival order: reference first on odd steps, state first on even
+            if k % 2:
+                drv.reference(k, eta_d[k], eta_d_dot[k])
+                drv.state(k, eta[k], nu[k])
+            else:
+                drv.state(k, eta[k], nu[k])
+                drv.reference(k, eta_d[k], eta_d_dot[k])
+            ros.executor.spin_once(timeout_sec=0)
+        # a duplicate state must not be answered again
+        drv.state(5, eta[5], nu[5])
+        ros.spin_until(lambda: len(drv.answers) >= n, 30, [proc])
+        ros.spin_until(lambda: False, 0.5)
+        rc, _, err = finish(proc, grace=0)
+    assert rc == 0, err[-800:]
+    steps = [m.step for m in drv.answers]
+    assert steps == list(range(n)), "every state step answered exactly once, in order"
+    core = make_controller(controller, NC_M, NC_D, NC_TAU_MAX, -NC_TAU_MAX, dt=0.1)
+    expected = np.array([core.update(eta[k], nu[k], eta_d[k], eta_d_dot[k]).tau[0]
+                         for k in range(n)])
+    got = np.array([m.tau for m in drv.answers])
+    assert np.array_equal(got, expected)
+    assert len(drv.status) == n and drv.status[-1].controller == controller
+
+
+def test_nan_state_is_rejected_held_then_zero():
+    n = 40
+    eta, nu, eta_d, eta_d_dot = _synthetic_inputs(n)
+    bad = set(range(20, 40))
+    domain = fresh_domain()
+    with RosClient(domain) as ros:
+        drv = Driver(ros)
+        proc = start(_cmd("dps_control", "rafc_node", "hold_time_s:=0.5"), domain)
+        assert _wait_matched(ros, drv.pub_state) and _wait_matched(ros, drv.pub_ref)
+        for k in range(n):
+            drv.reference(k, eta_d[k], eta_d_dot[k])
+            drv.state(k, [float("nan"), 0.0, 0.0] if k in bad else eta[k], nu[k])
+        ros.spin_until(lambda: len(drv.answers) >= n, 30, [proc])
+        rc, _, err = finish(proc, grace=0)
+    taus = {m.step: list(m.tau) for m in drv.answers}
+    assert sorted(taus) == list(range(n))
+    held = taus[19]
+    assert any(held)
+    assert all(taus[k] == held for k in range(20, 25)), "held for hold_time_s = 0.5 s"
+    assert all(taus[k] == [0.0, 0.0, 0.0] for k in range(26, 40)), "then zero"
+    assert "rejected state" in err
+
+
+def test_closed_loop_over_ros_equals_core_run():
+    """plant_node + waypoint_node + rafc_node in lockstep, case 1 seas, 60 s: the recorded
+    states equal the in-memory core run of the same scenario and seed, bit for bit."""
+    from dps_tools.scenario import run_core, scenario
+    n, seed = 600, 5
+    domain = fresh_domain()
+    with RosClient(domain) as ros:
+        from dps_common import topics
+        from dps_msgs.msg import ControlForce, Reference, VesselState
+        states, taus, refs = [], [], []
+        qos = topics.stream_qos()
+        ros.node.create_subscription(VesselState, topics.STATE, states.append, qos)
+        ros.node.create_subscription(ControlForce, topics.TAU, taus.append, qos)
+        ros.node.create_subscription(Reference, topics.REFERENCE, refs.append, qos)
+        procs = [start(_cmd("dps_control", "rafc_node"), domain),
+                 start(_cmd("dps_control", "waypoint_node", "path:=case1"), domain),
+                 start(_cmd("dps_sim", "plant_node", f"seed:={seed}", f"duration_s:={n * 0.1}",
+                            "wait_for_subscribers:=3"), domain)]
+        ros.spin_until(lambda: len(states) >= n + 1 and len(taus) >= n, 120, procs[2:])
+        results = [finish(p, grace=10 if i == 2 else 0) for i, p in enumerate(procs)]
+    assert results[2][0] == 0, results[2][2][-800:]
+    core = run_core(scenario(1), "rafc", [seed], n_steps=n)
+    assert [m.step for m in states] == list(range(n + 1))
+    eta = np.array([m.eta for m in states])
+    nu = np.array([m.nu for m in states])
+    assert np.array_equal(eta, core["eta"][0]) and np.array_equal(nu, core["nu"][0])
+    tau = np.array([m.tau for m in sorted(taus, key=lambda m: m.step)[:n]])
+    assert np.array_equal(tau, core["tau"][0])
+    assert np.array_equal(np.array([m.eta_d for m in refs[:n]]), core["eta_d"])
+
+
+@pytest.mark.parametrize("param, needle", [
+    ("controller:=lqr", "lqr"),
+    ("gamma_factor:=-1.0", "gamma_factor"),
+    ("kappa:=.nan", "kappa"),
+    ("delta_min_surge:=1.0e7", "delta_min_surge"),
+    ("tau_min:=[3.0e6, -1.0, -1.0]", "tau_min"),
+])
+def test_controller_bad_parameters_refuse_to_start(param, needle):
+    rc, _, err = run_once(_cmd("dps_control", "rafc_node", param), fresh_domain())
+    lines = [line for line in err.strip().splitlines() if line.strip()]
+    assert rc == 2 and len(lines) == 1 and needle in lines[0] and "Traceback" not in err, err
+
+
+@pytest.mark.parametrize("content, needle", [
+    ("", "empty"),
+    ("time_s,x_m,y_m,psi_deg\n0,0,0,0\n300,ten,0,20\n", ":3"),
+    ("time_s,x_m,y_m,psi_deg\n0,0,0,0\n300,10,0,20\n200,10,10,20\n", ":4"),
+    ("time_s,x_m,y_m,psi_deg\n0,0,0,0\n300,nan,0,20\n", ":3"),
+])
+def test_waypoint_node_refuses_bad_path_files(tmp_path, content, needle):
+    f = tmp_path / "path.csv"
+    f.write_text(content)
+    rc, _, err = run_once(_cmd("dps_control", "waypoint_node", "path:=file",
+                               f"path_file:={f}"), fresh_domain())
+    lines = [line for line in err.strip().splitlines() if line.strip()]
+    assert rc == 2 and len(lines) == 1, err
+    assert str(f) in lines[0] and needle in lines[0], lines[0]
+
+
+def test_waypoint_node_streams_path_and_signals_finished(tmp_path):
+    f = tmp_path / "short.yaml"
+    f.write_text("waypoints:\n  - {time_s: 0, x_m: 0, y_m: 0, psi_deg: 0}\n"
+                 "  - {time_s: 2, x_m: 5, y_m: 0, psi_deg: 10}\n")
+    domain = fresh_domain()
+    with RosClient(domain) as ros:
+        from dps_common import topics
+        from dps_msgs.msg import Reference
+        from nav_msgs.msg import Path
+        drv = Driver(ros)
+        refs, paths = [], []
+        ros.node.create_subscription(Reference, topics.REFERENCE, refs.append, topics.stream_qos())
+        ros.node.create_subscription(Path, topics.PATH, paths.append, topics.latched_qos())
+        proc = start(_cmd("dps_control", "waypoint_node", "path:=file", f"path_file:={f}",
+                          "tail_s:=1.0"), domain)
+        assert _wait_matched(ros, drv.pub_state)
+        for k in range(40):
+            drv.state(k, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+        ros.spin_until(lambda: len(refs) >= 40 and paths, 20, [proc])
+        rc, _, err = finish(proc, grace=0)
+    assert [m.step for m in refs] == list(range(40))
+    assert paths and len(paths[0].poses) == 2 and paths[0].poses[1].pose.position.x == 5.0
+    assert paths[0].poses[1].header.stamp.sec == 2
+    finished = [m.step for m in refs if m.finished]
+    assert finished and finished[0] == 30, "finished from t = 2 s + 1 s tail"
+    assert refs[25].waypoint_index == 1 and refs[5].waypoint_index == 0
+    assert "path finished at t = 3.0 s" in err
