@@ -18,9 +18,21 @@ export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export ROS_STATIC_PEERS=""
 unset ROS_LOCALHOST_ONLY
-# Our own domain, so concurrent runs cannot see each other (0..101 are safe with Fast DDS).
+# Our own domain, so concurrent runs cannot see each other: claim a free one in 1..100 by
+# holding an flock on /tmp/dps-ros-domains/<id>.lock for this shell's lifetime (the same
+# files dps_common.domain uses for the tests). An exported ROS_DOMAIN_ID is used as is.
 if [ -z "${ROS_DOMAIN_ID:-}" ]; then
-  export ROS_DOMAIN_ID=$(( 10 + ($$ % 90) ))
+  mkdir -p /tmp/dps-ros-domains
+  for _dps_d in $(shuf -i 1-100); do
+    exec {_dps_fd}>>"/tmp/dps-ros-domains/$_dps_d.lock"
+    if flock -n "$_dps_fd"; then export ROS_DOMAIN_ID=$_dps_d; break; fi
+    exec {_dps_fd}>&-
+  done
+  if [ -z "${ROS_DOMAIN_ID:-}" ]; then
+    echo "env.sh: no free ROS_DOMAIN_ID in 1..100 (see /tmp/dps-ros-domains)" >&2
+    return 1 2>/dev/null || exit 1
+  fi
+  unset _dps_d _dps_fd
 fi
 export PYTHONUNBUFFERED=1
 unset _dps_repo _dps_nounset

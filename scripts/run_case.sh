@@ -88,6 +88,9 @@ interrupted=0
 on_signal() { interrupted=1; }
 trap on_signal INT TERM
 
+# Nodes skip the generated message classes' per-field debug checks (python -O): the values
+# they set are numbers they computed; this makes the lockstep loop markedly faster.
+export PYTHONOPTIMIZE=1
 ros=(--ros-args --log-level info)
 start recorder dps_tools recorder_node "${ros[@]}" -p output:="$out/bag" \
   -p "custom_data:=[case=$case_no, controller=$controller, seed=$seed, mode=$mode]"

@@ -1,5 +1,4 @@
 """Helpers for tests that need ROS 2 (rclpy, the built workspace, DDS between processes)."""
-import itertools
 import os
 import subprocess
 import sys
@@ -9,7 +8,6 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 INSTALL = REPO / "ros2_ws" / "install"
-_counter = itertools.count()
 
 
 def require_ros():
@@ -23,13 +21,20 @@ def require_ros():
         pytest.skip(f"ROS 2 environment not available: {exc} (run scripts/test.sh)")
 
 
+_claim = None
+
+
 def fresh_domain():
-    """A ROS_DOMAIN_ID of our own for one multi-process test (1..100, never the session's)."""
+    """A ROS_DOMAIN_ID of our own for one multi-process test: claimed through
+    dps_common.domain (no other run on this machine uses it) and never the session's. The
+    claim is held until the next call; tests end their processes before they return."""
+    global _claim
+    from dps_common.domain import claim_domain
+    if _claim is not None:
+        _claim.release()
     session = int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
-    while True:
-        domain = 1 + (os.getpid() * 7 + next(_counter) * 13) % 100
-        if domain != session:
-            return domain
+    _claim = claim_domain(exclude=(session,))
+    return _claim.domain
 
 
 def ros_env(domain):

@@ -137,7 +137,8 @@ def test_closed_loop_over_ros_equals_core_run():
                  start(_cmd("dps_control", "waypoint_node", "path:=case1"), domain),
                  start(_cmd("dps_sim", "plant_node", f"seed:={seed}", f"duration_s:={n * 0.1}",
                             "wait_for_subscribers:=3"), domain)]
-        ros.spin_until(lambda: len(states) >= n + 1 and len(taus) >= n, 120, procs[2:])
+        ros.spin_until(lambda: len(states) >= n + 1 and len(taus) >= n and len(refs) >= n,
+                       120, procs[2:])
         results = [finish(p, grace=10 if i == 2 else 0) for i, p in enumerate(procs)]
     assert results[2][0] == 0, results[2][2][-800:]
     core = run_core(scenario(1), "rafc", [seed], n_steps=n)

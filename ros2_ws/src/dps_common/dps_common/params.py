@@ -29,11 +29,17 @@ class Param:
     choices: tuple = field(default_factory=tuple)
 
 
+def _is_float_param(p):
+    return isinstance(p.default, float) or (
+        isinstance(p.default, list) and p.default and isinstance(p.default[0], float))
+
+
 def _descriptor(p):
     text = p.description + (f" [{p.unit}]" if p.unit else "")
     if p.choices:
         text += " (one of: " + ", ".join(p.choices) + ")"
-    desc = ParameterDescriptor(description=text)
+    # Floating-point parameters also take integers (duration_s:=120): typed by us, below.
+    desc = ParameterDescriptor(description=text, dynamic_typing=_is_float_param(p))
     if p.min is not None and p.max is not None:
         if isinstance(p.default, bool):
             pass
@@ -43,6 +49,20 @@ def _descriptor(p):
             desc.floating_point_range = [FloatingPointRange(from_value=float(p.min),
                                                             to_value=float(p.max), step=0.0)]
     return desc
+
+
+def _as_float(p, value):
+    """Integers given for a floating-point parameter become floats; anything else is an
+    error naming the parameter."""
+    def one(v):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ParameterError(f"parameter '{p.name}' = {value!r}: must be a number")
+        return float(v)
+    if isinstance(p.default, list):
+        if not isinstance(value, (list, tuple)):
+            raise ParameterError(f"parameter '{p.name}' = {value!r}: must be a list of numbers")
+        return [one(v) for v in value]
+    return one(value)
 
 
 def _check(p, value):
@@ -79,6 +99,8 @@ def declare_all(node, table):
         value = param.value
         if isinstance(value, (list, tuple)) or type(value).__name__ == "array":
             value = list(value)
+        if _is_float_param(p):
+            value = _as_float(p, value)
         _check(p, value)
         values[p.name] = value
     return values

@@ -1,8 +1,9 @@
 """Topic names (relative, so a namespace can hold several vessels) and QoS of the suite.
 
-Every suite topic is reliable. `state` and `reference` are transient-local with a history,
-so a node that joins late (a recorder, a controller restarted mid-run) still gets the
-samples the lockstep handshake needs; the path is latched (transient local, depth 1).
+Every suite topic is reliable and transient-local with a deep history, so an endpoint that
+matches late (discovery of a recorder or a controller can complete after the first steps)
+still gets every sample the lockstep handshake and the recording need; the path and the run
+info are latched (depth 1). /clock is volatile, as ROS tools expect.
 """
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -22,17 +23,11 @@ BODY_FRAME = "base_link_fsd"  # REP-156 draft: body forward-starboard-down
 
 
 def stream_qos(depth=1000):
-    """Reliable, transient-local stream (state, tau, reference, status, environment)."""
+    """Reliable, transient-local stream (state, tau, reference, status, environment, odom,
+    tau_wrench)."""
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-
-def mirror_qos(depth=1000):
-    """Reliable, volatile, deep history (odom, tau_wrench mirrors of standard types)."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                      reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
 
 
 def latched_qos():
@@ -67,8 +62,8 @@ SUITE_TOPICS = {
     REFERENCE: ("dps_msgs/msg/Reference", stream_qos),
     STATUS: ("dps_msgs/msg/ControllerStatus", stream_qos),
     ENVIRONMENT: ("dps_msgs/msg/EnvironmentForce", stream_qos),
-    ODOM: ("nav_msgs/msg/Odometry", mirror_qos),
-    WRENCH: ("geometry_msgs/msg/WrenchStamped", mirror_qos),
+    ODOM: ("nav_msgs/msg/Odometry", stream_qos),
+    WRENCH: ("geometry_msgs/msg/WrenchStamped", stream_qos),
     PATH: ("nav_msgs/msg/Path", latched_qos),
     RUN_INFO: ("std_msgs/msg/String", latched_qos),
     CLOCK: ("rosgraph_msgs/msg/Clock", clock_qos),

@@ -86,7 +86,7 @@ class ControlNode(Node):
         qos = topics.stream_qos()
         self.pub_tau = self.create_publisher(ControlForce, topics.TAU, qos)
         self.pub_status = self.create_publisher(ControllerStatus, topics.STATUS, qos)
-        self.pub_wrench = self.create_publisher(WrenchStamped, topics.WRENCH, topics.mirror_qos())
+        self.pub_wrench = self.create_publisher(WrenchStamped, topics.WRENCH, qos)
         self.create_subscription(VesselState, topics.STATE, self.on_state, qos)
         self.create_subscription(Reference, topics.REFERENCE, self.on_reference, qos)
         self.tau_msg = ControlForce()

@@ -30,6 +30,8 @@ TABLE = (
     Param("v_max", 0.5, "reference speed limit (xy norm)", "m/s", 1e-3, 20.0),
     Param("r_max_deg", 0.4, "reference yaw-rate limit", "deg/s", 1e-3, 90.0),
     Param("raw_steps", False, "use the raw waypoints as reference (no filter)"),
+    Param("max_step_jump", 1000000, "ignore a state more than this many steps ahead of the "
+          "last one served (a foreign or corrupt message)", "steps", 1, 2**31 - 1),
     Param("earth_frame", topics.EARTH_FRAME, "frame id of the path"),
 )
 
@@ -89,6 +91,11 @@ class WaypointNode(Node):
     def on_state(self, state):
         if state.step < self.generator.k:
             return  # a step already served (e.g. a replayed or repeated state)
+        if state.step - self.generator.k > self.p["max_step_jump"]:
+            self.get_logger().warn(
+                f"ignored state of step {state.step}: more than max_step_jump = "
+                f"{self.p['max_step_jump']} steps after step {self.generator.k - 1}")
+            return
         sample = self.generator.advance_to(state.step)
         m = self.msg
         m.header.stamp = state.header.stamp

@@ -180,7 +180,7 @@ class PlantNode(Node):
         qos = topics.stream_qos()
         self.pub_state = self.create_publisher(VesselState, topics.STATE, qos)
         self.pub_env = self.create_publisher(EnvironmentForce, topics.ENVIRONMENT, qos)
-        self.pub_odom = self.create_publisher(Odometry, topics.ODOM, topics.mirror_qos())
+        self.pub_odom = self.create_publisher(Odometry, topics.ODOM, topics.stream_qos())
         self.pub_clock = (self.create_publisher(Clock, topics.CLOCK, topics.clock_qos())
                           if self.p["publish_clock"] else None)
         self.create_subscription(ControlForce, topics.TAU, self.on_tau, qos)
@@ -257,9 +257,10 @@ class PlantNode(Node):
 
     def finish(self):
         bad = sum(self.rejected.values())
+        wall = time.monotonic() - self.wall_start
         self.get_logger().info(
             f"run complete: {self.plant.k} steps, t = {self.plant.k * self.dt:.1f} s, "
-            f"rejected commands: {bad} {self.rejected}")
+            f"wall {wall:.3f} s, rejected commands: {bad} {self.rejected}")
         self.done = True
 
     # -- callbacks -----------------------------------------------------------------------

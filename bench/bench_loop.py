@@ -1,0 +1,102 @@
+"""Case 1 with ROS in the loop against the bare DDS ping-pong floor, side by side.
+
+Runs, alternately and `--repeat` times each: (a) bench/pingpong.py's three processes for N
+steps (same topology and message types, no computation), (b) plant_node + waypoint_node +
+rafc_node in lockstep on case 1 with full seas for N steps, (c) the same with the recorder.
+Reports wall time per step and the efficiency ratio floor / suite (aim: >= 0.6).
+usage: python bench/bench_loop.py [--steps N] [--repeat R]
+"""
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+INSTALL = REPO / "ros2_ws" / "install"
+
+
+def exe(pkg, name):
+    return str(INSTALL / pkg / "lib" / pkg / name)
+
+
+def env_for(domain):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    return env
+
+
+def run_floor(n, domain):
+    env = env_for(domain)
+    procs = [subprocess.Popen([sys.executable, str(REPO / "bench" / "pingpong.py"), role, str(n)],
+                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for role in ("waypoint", "controller", "plant")]
+    out, err = procs[-1].communicate(timeout=3600)
+    for p in procs[:-1]:
+        p.wait(timeout=60)
+    m = re.search(r"PINGPONG_WALL ([0-9.]+)", out)
+    if not m:
+        raise RuntimeError(f"ping-pong failed: {err[-400:]}")
+    return float(m.group(1))
+
+
+def run_suite(n, domain, record=False):
+    env = env_for(domain)
+    procs, tmp = [], None
+    if record:
+        tmp = tempfile.mkdtemp(prefix="dps-bench-")
+        procs.append(subprocess.Popen([exe("dps_tools", "recorder_node"), "--ros-args", "-p",
+                                       f"output:={tmp}/bag"], env=env, stdout=subprocess.PIPE,
+                                      stderr=subprocess.STDOUT, text=True))
+        for line in procs[-1].stdout:
+            if "recorder ready" in line:
+                break
+    procs.append(subprocess.Popen([exe("dps_control", "rafc_node")], env=env,
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+    procs.append(subprocess.Popen([exe("dps_control", "waypoint_node")], env=env,
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+    plant = subprocess.Popen([exe("dps_sim", "plant_node"), "--ros-args", "-p",
+                              f"duration_s:={n * 0.1}", "-p",
+                              f"wait_for_subscribers:={3 if record else 2}"],
+                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _, err = plant.communicate(timeout=7200)
+    for p in procs:
+        p.send_signal(2)
+        p.wait(timeout=120)
+    m = re.search(r"run complete: \d+ steps, t = [0-9.]+ s, wall ([0-9.]+) s", err)
+    if not m:
+        raise RuntimeError(f"suite run failed: {err[-400:]}")
+    return float(m.group(1))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=5000)
+    ap.add_argument("--repeat", type=int, default=2)
+    args = ap.parse_args()
+    base = 60 + os.getpid() % 30
+    rows = {"floor": [], "suite": [], "suite+recorder": []}
+    for r in range(args.repeat):
+        rows["floor"].append(run_floor(args.steps, base))
+        rows["suite"].append(run_suite(args.steps, base + 1))
+        rows["suite+recorder"].append(run_suite(args.steps, base + 2, record=True))
+    best = {k: min(v) for k, v in rows.items()}
+    n = args.steps
+    print(f"ROS loop, {n} lockstep steps (case 1, full seas), best of {args.repeat}:")
+    print(f"{'variant':<16} {'wall s':>9} {'us/step':>9} {'steps/s':>9} {'floor/variant':>14}")
+    for k, v in best.items():
+        print(f"{k:<16} {v:9.2f} {1e6 * v / n:9.0f} {n / v:9.0f} {best['floor'] / v:14.2f}")
+    full = 87000
+    print(f"extrapolated full case 1 ({full} steps): suite {best['suite'] * full / n:.0f} s, "
+          f"floor {best['floor'] * full / n:.0f} s")
+    print("BENCH_JSON " + json.dumps({"bench": "ros_loop", "steps": n, "wall_s": best,
+                                      "efficiency": best["floor"] / best["suite"],
+                                      "efficiency_with_recorder":
+                                          best["floor"] / best["suite+recorder"]}))
+
+
+if __name__ == "__main__":
+    main()

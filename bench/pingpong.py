@@ -1,0 +1,103 @@
+"""Bare DDS ping-pong with the suite's topology and message types, and no computation.
+
+Roles (one process each), as in the lockstep loop:
+  plant:      publishes state (+ odom, environment/force, /clock) for step k, waits for tau k
+  waypoint:   answers each state with a reference of the same step
+  controller: answers each (state, reference) pair with tau (+ tau_wrench, controller/status)
+This is the floor that plant_node + waypoint_node + rafc_node are measured against.
+
+usage: python bench/pingpong.py ROLE N_STEPS
+"""
+import sys
+import time
+
+import rclpy
+from dps_msgs.msg import ControlForce, ControllerStatus, EnvironmentForce, Reference, VesselState
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rosgraph_msgs.msg import Clock
+
+from dps_common import topics
+
+
+def main():
+    role, n = sys.argv[1], int(sys.argv[2])
+    rclpy.init()
+    node = rclpy.create_node(f"pingpong_{role}")
+    qos = topics.stream_qos()
+    state = {"k": 0, "done": False, "t0": None}
+    if role == "plant":
+        pub = node.create_publisher(VesselState, topics.STATE, qos)
+        pub_env = node.create_publisher(EnvironmentForce, topics.ENVIRONMENT, qos)
+        pub_odom = node.create_publisher(Odometry, topics.ODOM, topics.stream_qos())
+        pub_clock = node.create_publisher(Clock, topics.CLOCK, topics.clock_qos())
+        msg, env, odom, clock = VesselState(), EnvironmentForce(), Odometry(), Clock()
+
+        def send():
+            msg.step = env.step = state["k"]
+            topics.stamp_from_seconds(msg.header.stamp, state["k"] * 0.1)
+            clock.clock = odom.header.stamp = env.header.stamp = msg.header.stamp
+            pub_clock.publish(clock)
+            pub.publish(msg)
+            pub_odom.publish(odom)
+            if state["k"]:
+                pub_env.publish(env)
+
+        def on_tau(m):
+            if m.step != state["k"]:
+                return
+            state["k"] += 1
+            if state["k"] > n:
+                state["done"] = True
+                return
+            send()
+
+        node.create_subscription(ControlForce, topics.TAU, on_tau, qos)
+        while pub.get_subscription_count() < 2:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        state["t0"] = time.perf_counter()
+        send()
+    elif role == "waypoint":
+        pub = node.create_publisher(Reference, topics.REFERENCE, qos)
+        ref = Reference()
+
+        def on_state(m):
+            ref.step, ref.header.stamp = m.step, m.header.stamp
+            pub.publish(ref)
+            state["done"] = m.step >= n
+
+        node.create_subscription(VesselState, topics.STATE, on_state, qos)
+    else:
+        pub = node.create_publisher(ControlForce, topics.TAU, qos)
+        pub_w = node.create_publisher(WrenchStamped, topics.WRENCH, topics.stream_qos())
+        pub_s = node.create_publisher(ControllerStatus, topics.STATUS, qos)
+        tau, wrench, status = ControlForce(), WrenchStamped(), ControllerStatus()
+        pending = {"state": {}, "ref": {}}
+
+        def pair(kind, m):
+            pending[kind][m.step] = m
+            for k in sorted(set(pending["state"]) & set(pending["ref"])):
+                s = pending["state"].pop(k)
+                pending["ref"].pop(k)
+                tau.step, tau.header.stamp = k, s.header.stamp
+                wrench.header.stamp = status.header.stamp = s.header.stamp
+                pub.publish(tau)
+                pub_w.publish(wrench)
+                pub_s.publish(status)
+                state["done"] = k >= n
+
+        node.create_subscription(VesselState, topics.STATE, lambda m: pair("state", m), qos)
+        node.create_subscription(Reference, topics.REFERENCE, lambda m: pair("ref", m), qos)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    while not state["done"]:
+        executor.spin_once(timeout_sec=0.5)
+    if role == "plant":
+        print(f"PINGPONG_WALL {time.perf_counter() - state['t0']:.6f}", flush=True)
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+if __name__ == "__main__":
+    main()

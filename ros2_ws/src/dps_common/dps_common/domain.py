@@ -1,0 +1,42 @@
+"""ROS_DOMAIN_ID allocation on this machine (no rclpy).
+
+Every tool of the suite (tests, scripts, benchmarks) claims its domain by holding an
+exclusive flock on /tmp/dps-ros-domains/<id>.lock for as long as it uses the domain, so two
+runs on one machine never share a domain (a shared domain mixes their messages). The shell
+scripts use flock(1) with the same files (scripts/env.sh).
+"""
+import fcntl
+import os
+import random
+
+LOCK_DIR = os.environ.get("DPS_DOMAIN_LOCK_DIR", "/tmp/dps-ros-domains")
+DOMAINS = range(1, 101)  # safe with Fast DDS port mapping
+
+
+class DomainClaim:
+    """A claimed domain; the claim lasts until release() or the process ends."""
+
+    def __init__(self, domain, handle):
+        self.domain = domain
+        self._handle = handle
+
+    def release(self):
+        if self._handle is not None:
+            self._handle.close()
+            self._handle = None
+
+
+def claim_domain(exclude=(), rng=None):
+    """Claim a free domain in 1..100 (random order), skipping `exclude`."""
+    os.makedirs(LOCK_DIR, exist_ok=True)
+    candidates = [d for d in DOMAINS if d not in set(exclude)]
+    (rng or random.Random()).shuffle(candidates)
+    for domain in candidates:
+        handle = open(os.path.join(LOCK_DIR, f"{domain}.lock"), "a")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            continue
+        return DomainClaim(domain, handle)
+    raise RuntimeError(f"no free ROS_DOMAIN_ID in 1..100 (locks in {LOCK_DIR})")

@@ -1,0 +1,171 @@
+"""score: metrics (spec section 6) and figures of a recorded run.
+
+    score BAG [--out DIR] [--case 1|2] [--controller NAME] [--seed N] [--wall-time S]
+              [--partial] [--no-plots]
+
+Writes DIR/metrics.json, DIR/metrics.md (beside the paper's column for the controller) and
+the figures pose.png, xy.png, tau.png, adaptive.png (DIR defaults to the bag's parent).
+The path (raw waypoints) comes from the bag's `path` topic; case, controller and seed from
+the options, else from the bag's metadata (custom_data), else from controller/status.
+Bad input (missing/truncated bag, missing topics) gives one line and exit code 2.
+"""
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from dps_sim.vessel import NC_TAU_MAX
+from dps_tools import bagio
+from dps_tools.metrics import PAPER_TABLES, compute_metrics, markdown_table
+
+REQUIRED = ("state", "tau", "path")
+
+
+def path_table(path_msg):
+    """(M, 4) table (time_s, x_m, y_m, psi_rad) from a recorded nav_msgs/Path message."""
+    rows = []
+    for p in path_msg.poses:
+        stamp = p.header.stamp
+        q = p.pose.orientation
+        rows.append((stamp.sec + stamp.nanosec * 1e-9, p.pose.position.x, p.pose.position.y,
+                     2.0 * math.atan2(q.z, q.w)))
+    if not rows:
+        raise bagio.BagError("the bag's path message holds no waypoints")
+    return np.array(rows, dtype=float)
+
+
+def load_run(bag):
+    """Arrays of a recorded run: t, eta, nu (states, in step order, duplicates dropped),
+    path table, tau/saturated per state step, status columns, run info."""
+    data = {name.lstrip("/"): msgs for name, msgs in bagio.read_bag(bag, list(REQUIRED)).items()}
+    missing = [t for t in REQUIRED if not data.get(t)]
+    if missing:
+        raise bagio.BagError(f"bag {bag}: no messages on {', '.join(missing)}")
+    state = bagio.arrays_from_messages(data["state"])
+    _, first = np.unique(state["step"], return_index=True)
+    run = {"t": state["t"][first], "step": state["step"][first], "eta": state["eta"][first],
+           "nu": state["nu"][first]}
+    run["path"] = path_table(data["path"][-1][1])
+    tau = bagio.arrays_from_messages(data["tau"])
+    _, tfirst = np.unique(tau["step"], return_index=True)
+    run["tau_t"] = tau["t"][tfirst]
+    run["tau"] = tau["tau"][tfirst]
+    run["saturated"] = tau["saturated"][tfirst]
+    run["info"] = _custom_data(bag)
+    run["log_span_s"] = _log_span_s(data)
+    try:
+        status = bagio.read_topic_arrays(bag, "controller/status")
+        run["status"] = status
+        run["info"].setdefault("controller", str(status["controller"][-1]))
+    except bagio.BagError:
+        run["status"] = None
+    return run
+
+
+def _custom_data(bag):
+    """The bag's metadata custom_data (run_case stores case, controller, seed there)."""
+    meta = Path(bag) / bagio.METADATA
+    if not meta.is_file():
+        return {}
+    info = yaml.safe_load(meta.read_text()).get("rosbag2_bagfile_information", {})
+    return dict(info.get("custom_data") or {})
+
+
+def _log_span_s(data):
+    times = [s for msgs in data.values() for s, _ in msgs]
+    return (max(times) - min(times)) * 1e-9 if times else 0.0
+
+
+def score_arrays(t, eta, path, saturated=None, **info):
+    """metrics.json content from arrays (the same function scores bags and core runs)."""
+    m = compute_metrics(t, eta, path, saturated=saturated)
+    out = {"case": info.get("case"), "controller": info.get("controller"),
+           "seed": info.get("seed")}
+    for key in ("response_time_s", "fluctuation_m", "overshoot_m", "steady_state_error_m"):
+        out[key] = {"mean": m[key]["mean"], "max": m[key]["max"], "n": m[key]["n"]}
+    out["yaw_rms_deg"] = m["yaw_rms_deg"]
+    out["yaw_max_deg"] = m["yaw_max_deg"]
+    out["saturation_fraction"] = m["saturation_fraction"]
+    out["sim_time_s"] = m["sim_time_s"]
+    out["wall_time_s"] = info.get("wall_time_s")
+    out["per_step"] = m["per_step"]
+    return out
+
+
+def _int_or_none(value):
+    try:
+        return int(value)
+    except (TypeError, ValueError):
+        return None
+
+
+def score_bag(bag, out_dir=None, case=None, controller=None, seed=None, wall_time_s=None,
+              partial=False, plots=True):
+    """Score a bag and write metrics.json, metrics.md and figures; return the metrics."""
+    run = load_run(bag)
+    info = run["info"]
+    case = _int_or_none(case if case is not None else info.get("case"))
+    controller = controller or info.get("controller")
+    seed = _int_or_none(seed if seed is not None else info.get("seed"))
+    # saturation per state step: commands answering the states scored
+    sat = np.zeros((len(run["t"]), 3), dtype=bool)
+    n = min(len(run["saturated"]), len(sat))
+    sat[:n] = run["saturated"][:n]
+    metrics = score_arrays(run["t"], run["eta"], run["path"], saturated=sat, case=case,
+                           controller=controller, seed=seed,
+                           wall_time_s=wall_time_s if wall_time_s is not None
+                           else round(run["log_span_s"], 3))
+    metrics["partial"] = bool(partial)
+    metrics["bag"] = str(bag)
+    paper = PAPER_TABLES.get(f"case{case}", {}).get(controller) if case else None
+    metrics["paper"] = paper
+    out = Path(out_dir) if out_dir else Path(bag).resolve().parent
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, allow_nan=False) + "\n")
+    title = f"case {case}, {controller}, seed {seed}" + (" (partial run)" if partial else "")
+    table = f"# Metrics: {title}\n\n" + markdown_table(metrics, paper=paper)
+    (out / "metrics.md").write_text(table + "\n")
+    if plots:
+        write_plots(run, out)
+    return metrics, table
+
+
+def write_plots(run, out):
+    from dps_tools import plots
+    t, eta, path = run["t"], run["eta"], run["path"]
+    plots.plot_pose(t, eta, None, path, out / "pose.png")
+    plots.plot_xy(eta, None, path, out / "xy.png")
+    plots.plot_tau(run["tau_t"], run["tau"], NC_TAU_MAX, out / "tau.png")
+    st = run["status"]
+    if st is not None and len(st["t"]):
+        plots.plot_adaptive(st["t"], st["theta_min"], st["theta_max"], st["theta_norm"],
+                            out=out / "adaptive.png")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="score", description="Score a recorded DPS run.")
+    ap.add_argument("bag")
+    ap.add_argument("--out")
+    ap.add_argument("--case", type=int, choices=(1, 2))
+    ap.add_argument("--controller")
+    ap.add_argument("--seed", type=int)
+    ap.add_argument("--wall-time", type=float, dest="wall_time")
+    ap.add_argument("--partial", action="store_true")
+    ap.add_argument("--no-plots", action="store_true")
+    args = ap.parse_args(argv)
+    try:
+        _, table = score_bag(args.bag, args.out, args.case, args.controller, args.seed,
+                             args.wall_time, args.partial, not args.no_plots)
+    except (bagio.BagError, ValueError, OSError) as exc:
+        print(f"score: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    print(table)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Benchmarks (never run by the tests): core plant cost, controller cost, ROS loop against the
+# bare DDS ping-pong floor, recorder throughput. Every comparison is measured side by side in
+# this one run. Output: a table per benchmark and a 'BENCH_JSON {...}' line each; all of it is
+# also written to runs/bench/<timestamp>.txt.
+#   scripts/bench.sh [--quick] [--full]
+#     --quick  fewer steps (about 3 min); --full  a full 87,000-step case 1 through ROS
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+DPS_SETUP_QUIET=1 "$here/setup.sh"
+# shellcheck disable=SC1091
+. "$here/env.sh"
+cd "$DPS_REPO"
+sim_steps=87000; ctrl_steps=3000; loop_steps=10000; rec_seconds=10
+case "${1:-}" in
+  --quick) sim_steps=20000; ctrl_steps=1000; loop_steps=3000; rec_seconds=5;;
+  --full) loop_steps=87000;;
+  "") ;;
+  *) echo "bench.sh: unknown option '$1' (use --quick or --full)" >&2; exit 2;;
+esac
+mkdir -p runs/bench
+log="runs/bench/$(date +%Y%m%d-%H%M%S).txt"
+# Nodes run with PYTHONOPTIMIZE=1 as in scripts/run_case.sh (skips the generated message
+# classes' per-field debug checks); the floor gets the same interpreter setting.
+export PYTHONOPTIMIZE=1
+{
+  echo "== plant core (bench/bench_sim.py --steps $sim_steps)"
+  python bench/bench_sim.py --steps "$sim_steps"
+  echo; echo "== controllers (bench/bench_control.py --steps $ctrl_steps)"
+  python bench/bench_control.py --steps "$ctrl_steps"
+  echo; echo "== ROS loop vs DDS ping-pong floor (bench/bench_loop.py --steps $loop_steps)"
+  python bench/bench_loop.py --steps "$loop_steps" --repeat 2
+  echo; echo "== recorder throughput (bench/bench_recorder.py)"
+  python bench/bench_recorder.py --seconds "$rec_seconds"
+} 2>&1 | tee "$log"
+echo "bench.sh: results kept in $log"
