@@ -8,6 +8,28 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from dps_common.params import ParameterError
 
 
+class CountingPublisher:
+    """Wraps a publisher and counts what it published (nodes log the counts on close, so a
+    recording can be checked against them)."""
+
+    def __init__(self, publisher):
+        self.publisher = publisher
+        self.count = 0
+
+    def publish(self, msg):
+        self.publisher.publish(msg)
+        self.count += 1
+
+    def get_subscription_count(self):
+        return self.publisher.get_subscription_count()
+
+
+def log_published(node, publishers):
+    """Log 'published: {topic: count, ...}' for CountingPublishers (None entries skipped)."""
+    counts = {pub.publisher.topic_name: pub.count for pub in publishers if pub is not None}
+    node.get_logger().info(f"published: {counts}")
+
+
 class RunFailed(RuntimeError):
     """A node ends the run with an error (message: one line, exit code 1)."""
 

@@ -2,8 +2,8 @@
 
 Every suite topic is reliable and transient-local with a deep history, so an endpoint that
 matches late (discovery of a recorder or a controller can complete after the first steps)
-still gets every sample the lockstep handshake and the recording need; the path and the run
-info are latched (depth 1). /clock is volatile, as ROS tools expect.
+still gets every sample the lockstep handshake and the recording need; the path is latched
+(depth 1). /clock is volatile, as ROS tools expect.
 """
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -16,7 +16,6 @@ WRENCH = "tau_wrench"
 STATUS = "controller/status"
 ENVIRONMENT = "environment/force"
 CLOCK = "/clock"
-RUN_INFO = "run_info"
 
 EARTH_FRAME = "odom_ned"      # REP-156 draft: earth-fixed NED
 BODY_FRAME = "base_link_fsd"  # REP-156 draft: body forward-starboard-down
@@ -31,7 +30,7 @@ def stream_qos(depth=1000):
 
 
 def latched_qos():
-    """Reliable, transient-local, depth 1 (path, run_info)."""
+    """Reliable, transient-local, depth 1 (path)."""
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -65,7 +64,6 @@ SUITE_TOPICS = {
     ODOM: ("nav_msgs/msg/Odometry", stream_qos),
     WRENCH: ("geometry_msgs/msg/WrenchStamped", stream_qos),
     PATH: ("nav_msgs/msg/Path", latched_qos),
-    RUN_INFO: ("std_msgs/msg/String", latched_qos),
     CLOCK: ("rosgraph_msgs/msg/Clock", clock_qos),
 }
 

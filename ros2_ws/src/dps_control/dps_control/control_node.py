@@ -18,7 +18,7 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 
 from dps_common import topics
-from dps_common.node import run
+from dps_common.node import CountingPublisher, log_published, run
 from dps_common.params import Param, ParameterError, declare_all
 from dps_control.controllers import CONTROLLERS, PARAMETERS, make_controller
 
@@ -84,9 +84,12 @@ class ControlNode(Node):
         self.last_valid = None  # (t, tau, tau_cmd, saturated) of the last valid command
         self.rejected_states = 0
         qos = topics.stream_qos()
-        self.pub_tau = self.create_publisher(ControlForce, topics.TAU, qos)
-        self.pub_status = self.create_publisher(ControllerStatus, topics.STATUS, qos)
-        self.pub_wrench = self.create_publisher(WrenchStamped, topics.WRENCH, qos)
+        self.pub_tau = CountingPublisher(
+            self.create_publisher(ControlForce, topics.TAU, qos))
+        self.pub_status = CountingPublisher(
+            self.create_publisher(ControllerStatus, topics.STATUS, qos))
+        self.pub_wrench = CountingPublisher(
+            self.create_publisher(WrenchStamped, topics.WRENCH, qos))
         self.create_subscription(VesselState, topics.STATE, self.on_state, qos)
         self.create_subscription(Reference, topics.REFERENCE, self.on_reference, qos)
         self.tau_msg = ControlForce()
@@ -166,6 +169,10 @@ class ControlNode(Node):
         s.theta_norm = status["theta_norm"][0].tolist()
         s.projection_active = [bool(v) for v in status["projection_active"][0]]
         self.pub_status.publish(s)
+
+    def close(self):
+        """Log what this node published (run() calls this on the way out)."""
+        log_published(self, [self.pub_tau, self.pub_status, self.pub_wrench])
 
 
 def _main(controller):

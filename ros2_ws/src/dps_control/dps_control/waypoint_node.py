@@ -14,7 +14,7 @@ from nav_msgs.msg import Path
 from rclpy.node import Node
 
 from dps_common import topics
-from dps_common.node import run
+from dps_common.node import CountingPublisher, log_published, run
 from dps_common.params import Param, ParameterError, declare_all
 from dps_control.paths import TAIL_S, PathError, ReferenceGenerator, case_path, load_path
 
@@ -65,8 +65,10 @@ class WaypointNode(Node):
         except ValueError as exc:
             raise ParameterError(str(exc).splitlines()[0]) from None
         self.finished_logged = False
-        self.pub_ref = self.create_publisher(Reference, topics.REFERENCE, topics.stream_qos())
-        self.pub_path = self.create_publisher(Path, topics.PATH, topics.latched_qos())
+        self.pub_ref = CountingPublisher(
+            self.create_publisher(Reference, topics.REFERENCE, topics.stream_qos()))
+        self.pub_path = CountingPublisher(
+            self.create_publisher(Path, topics.PATH, topics.latched_qos()))
         self.create_subscription(VesselState, topics.STATE, self.on_state, topics.stream_qos())
         self.publish_path(table)
         self.msg = Reference()
@@ -110,6 +112,10 @@ class WaypointNode(Node):
             self.finished_logged = True
             self.get_logger().info(f"path finished at t = {state.step * self.p['dt']:.1f} s "
                                    f"(step {state.step})")
+
+    def close(self):
+        """Log what this node published (run() calls this on the way out)."""
+        log_published(self, [self.pub_ref, self.pub_path])
 
 
 def main(args=None):

@@ -27,7 +27,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from dps_common import topics
-from dps_common.node import RunFailed, run
+from dps_common.node import CountingPublisher, log_published, run
 from dps_common.params import Param, ParameterError, declare_all
 from dps_sim.environment import EnvironmentConfig
 from dps_sim.plant import Plant, PlantConfig
@@ -49,7 +49,7 @@ ENVIRONMENT_DOC = {
     "wave_scale": ("scale factor on the wave loads", "", 0.0, 100.0),
     "wind_enabled": ("wind loads on/off", "", None, None),
     "wind_speed": ("mean wind speed", "m/s", 0.0, 100.0),
-    "wind_direction_deg": ("wind direction (coming from, from north)", "deg", -360.0, 360.0),
+    "wind_direction_deg": ("wind direction (going to, from north)", "deg", -360.0, 360.0),
     "wind_scale": ("scale factor on the wind loads", "", 0.0, 100.0),
     "current_enabled": ("current on/off", "", None, None),
     "current_speed": ("current speed Vc", "m/s", 0.0, 10.0),
@@ -178,10 +178,14 @@ class PlantNode(Node):
         self.wall_start = time.monotonic()
 
         qos = topics.stream_qos()
-        self.pub_state = self.create_publisher(VesselState, topics.STATE, qos)
-        self.pub_env = self.create_publisher(EnvironmentForce, topics.ENVIRONMENT, qos)
-        self.pub_odom = self.create_publisher(Odometry, topics.ODOM, topics.stream_qos())
-        self.pub_clock = (self.create_publisher(Clock, topics.CLOCK, topics.clock_qos())
+        self.pub_state = CountingPublisher(
+            self.create_publisher(VesselState, topics.STATE, qos))
+        self.pub_env = CountingPublisher(
+            self.create_publisher(EnvironmentForce, topics.ENVIRONMENT, qos))
+        self.pub_odom = CountingPublisher(
+            self.create_publisher(Odometry, topics.ODOM, topics.stream_qos()))
+        self.pub_clock = (CountingPublisher(self.create_publisher(Clock, topics.CLOCK,
+                                                                  topics.clock_qos()))
                           if self.p["publish_clock"] else None)
         self.create_subscription(ControlForce, topics.TAU, self.on_tau, qos)
         self.state_msg = VesselState()
@@ -333,6 +337,10 @@ class PlantNode(Node):
                     f"watchdog: tau is {age:.2f} s old at t = {k * self.dt:.1f} s "
                     f"(limit {self.p['tau_timeout_s']} s); commanding zero until a fresh one")
         self.advance(tau)
+
+    def close(self):
+        """Log what this node published (run() calls this on the way out)."""
+        log_published(self, [self.pub_state, self.pub_env, self.pub_odom, self.pub_clock])
 
 
 def main(args=None):

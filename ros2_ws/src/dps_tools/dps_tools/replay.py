@@ -1,0 +1,251 @@
+"""replay: republish a recorded bag (rosbag2 directory or .mcap file) with its recorded timing.
+
+    replay BAG [--rate R] [--clock] [--topics T ...] [--loop] [--start-offset S]
+               [--wait-subscribers N] [--wait-timeout S]
+
+Messages are published as the recorded serialized bytes (no deserialization), in recorded
+order, each due at (log_time - first) / rate after the start on the wall clock. Publishers use
+the message class of the recorded type (dps_common.topics.message_class); reliability and
+durability are the recorded offered QoS of the topic (SUITE_TOPICS QoS when none was
+recorded), the history depth that of SUITE_TOPICS (1000 for other topics).
+
+--clock        also publish rosgraph_msgs/Clock on /clock carrying the recorded log time of
+               each message before it is published (the recorded /clock topic, if any, is then
+               not republished)
+--topics       replay only these topics (names with or without the leading '/')
+--loop         start over at the end, until SIGINT/SIGTERM
+--start-offset skip the first S seconds of the bag (timing starts there)
+--wait-subscribers N  before publishing, wait until every publisher has N subscribers (at most
+               --wait-timeout seconds, default 10; then a warning and go on), then 0.3 s more
+               so the subscribers have matched the publishers too
+
+Bad input (missing or unreadable bag, unknown topic, rate <= 0, ...) prints one line and
+exits 2. SIGINT/SIGTERM end the replay with exit 0.
+"""
+import argparse
+import math
+import signal
+import sys
+import time
+
+from dps_tools import bagio
+
+NAME = "replay"
+SETTLE_S = 0.3         # after --wait-subscribers is met, before the first message
+ACK_TIMEOUT_S = 5.0     # longest wait at the end for subscribers to acknowledge everything
+
+
+class UsageError(Exception):
+    """Bad command line or bag (exit 2, one line)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise UsageError(message)
+
+
+def parse_args(argv):
+    parser = _Parser(prog=NAME, description="Republish a recorded bag with its timing.")
+    parser.add_argument("bag", help="rosbag2 bag directory or .mcap file")
+    parser.add_argument("--rate", type=float, default=1.0, help="playback speed factor (> 0)")
+    parser.add_argument("--clock", action="store_true", help="publish /clock from recorded times")
+    parser.add_argument("--topics", nargs="+", metavar="T", help="replay only these topics")
+    parser.add_argument("--loop", action="store_true", help="start over at the end")
+    parser.add_argument("--start-offset", type=float, default=0.0, metavar="S",
+                        help="skip the first S seconds of the bag")
+    parser.add_argument("--wait-subscribers", type=int, default=0, metavar="N",
+                        help="wait for N subscribers on every publisher before publishing")
+    parser.add_argument("--wait-timeout", type=float, default=10.0, metavar="S",
+                        help="longest wait for subscribers (s)")
+    args = parser.parse_args(argv)
+    if not math.isfinite(args.rate) or args.rate <= 0:
+        raise UsageError(f"--rate {args.rate:g}: must be a finite number > 0")
+    if not math.isfinite(args.start_offset) or args.start_offset < 0:
+        raise UsageError(f"--start-offset {args.start_offset:g}: must be >= 0 seconds")
+    if args.wait_subscribers < 0:
+        raise UsageError(f"--wait-subscribers {args.wait_subscribers}: must be >= 0")
+    if not math.isfinite(args.wait_timeout) or args.wait_timeout < 0:
+        raise UsageError(f"--wait-timeout {args.wait_timeout:g}: must be >= 0")
+    return args
+
+
+def _publisher_qos(topic, recorded):
+    """QoSProfile for a replay publisher: recorded reliability/durability, suite depth."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rosbags.interfaces import QosDurability, QosReliability
+
+    from dps_common.topics import SUITE_TOPICS
+    from dps_tools.recorder_node import suite_key
+
+    key = suite_key(topic)
+    suite = SUITE_TOPICS[key][1]() if key else None
+    depth = suite.depth if suite is not None and suite.depth > 0 else 1000
+    reliability = suite.reliability if suite else ReliabilityPolicy.RELIABLE
+    durability = suite.durability if suite else DurabilityPolicy.VOLATILE
+    if recorded:
+        first = recorded[0]
+        if first.reliability == QosReliability.BEST_EFFORT:
+            reliability = ReliabilityPolicy.BEST_EFFORT
+        elif first.reliability == QosReliability.RELIABLE:
+            reliability = ReliabilityPolicy.RELIABLE
+        if first.durability == QosDurability.TRANSIENT_LOCAL:
+            durability = DurabilityPolicy.TRANSIENT_LOCAL
+        elif first.durability == QosDurability.VOLATILE:
+            durability = DurabilityPolicy.VOLATILE
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=reliability,
+                      durability=durability)
+
+
+def _plan(args):
+    """Open the bag, check the request; return (source, selected {topic: (type, qos list)},
+    first log time ns to replay)."""
+    from dps_common.topics import message_class
+
+    source = bagio.open_bag(args.bag)
+    try:
+        conns = {}
+        for conn in source.reader.connections:
+            conns.setdefault(conn.topic, (conn.msgtype, list(conn.ext.offered_qos_profiles)))
+        if args.topics:
+            selected = {}
+            for name in args.topics:
+                topic = bagio.resolve_topic(conns, name)
+                if topic is None:
+                    raise UsageError(f"bag {args.bag} has no topic {name!r} "
+                                     f"(has: {', '.join(sorted(conns)) or 'none'})")
+                selected[topic] = conns[topic]
+        else:
+            selected = dict(conns)
+        if args.clock:
+            selected.pop("/clock", None)
+        if not selected:
+            raise UsageError(f"bag {args.bag}: nothing to replay")
+        for topic, (msgtype, _) in selected.items():
+            try:
+                message_class(msgtype)
+            except (ImportError, AttributeError, ValueError):
+                raise UsageError(f"topic {topic}: message type {msgtype} is not installed"
+                                 ) from None
+        start_ns = source.reader.start_time
+        end_ns = source.reader.end_time
+        if source.reader.message_count == 0:
+            raise UsageError(f"bag {args.bag} holds no messages")
+        first = start_ns + int(round(args.start_offset * 1e9))
+        if first >= end_ns:
+            raise UsageError(f"--start-offset {args.start_offset:g} s is beyond the bag's "
+                             f"duration ({(end_ns - start_ns) * 1e-9:.3f} s)")
+        return source, selected, first
+    except BaseException:
+        source.close()
+        raise
+
+
+def _stamp(msg_time, ns):
+    msg_time.sec, msg_time.nanosec = divmod(int(ns), 1_000_000_000)
+    return msg_time
+
+
+def _replay(args, argv_ros):
+    import rclpy
+    from rclpy.duration import Duration
+    from rclpy.signals import SignalHandlerOptions
+
+    from dps_common.topics import clock_qos, message_class
+
+    source, selected, first = _plan(args)
+    rclpy.init(args=argv_ros, signal_handler_options=SignalHandlerOptions.NO)
+    published = 0
+    try:
+        node = rclpy.create_node("replay")
+        pubs = {topic: node.create_publisher(message_class(msgtype), topic,
+                                             _publisher_qos(topic, qos))
+                for topic, (msgtype, qos) in selected.items()}
+        clock_pub = clock_msg = None
+        if args.clock:
+            from rosgraph_msgs.msg import Clock
+            clock_pub = node.create_publisher(Clock, "/clock", clock_qos())
+            clock_msg = Clock()
+        waiting = list(pubs.values()) + ([clock_pub] if clock_pub else [])
+        if args.wait_subscribers:
+            deadline = time.monotonic() + args.wait_timeout
+            while time.monotonic() < deadline and any(
+                    p.get_subscription_count() < args.wait_subscribers for p in waiting):
+                time.sleep(0.02)
+            short = [p.topic_name for p in waiting
+                     if p.get_subscription_count() < args.wait_subscribers]
+            if not short:
+                # the writer has matched its readers; give the readers the same moment to
+                # match the writer, or the first samples wait for a repair (a heartbeat)
+                time.sleep(SETTLE_S)
+            else:
+                print(f"{NAME}: warning: fewer than {args.wait_subscribers} subscriber(s) after "
+                      f"{args.wait_timeout:g} s on {', '.join(short)}; publishing anyway",
+                      file=sys.stderr, flush=True)
+        print(f"{NAME}: {args.bag}: {len(pubs)} topic(s) from +{args.start_offset:g} s at rate "
+              f"{args.rate:g}{' with /clock' if clock_pub else ''}{' (loop)' if args.loop else ''}",
+              flush=True)
+        wanted = set(selected)
+        while True:
+            wall0 = time.monotonic()
+            last_clock = None
+            for topic, _, stamp, data in source.messages(wanted, start=first):
+                due = wall0 + (stamp - first) * 1e-9 / args.rate
+                while (delay := due - time.monotonic()) > 0:
+                    time.sleep(min(delay, 0.1))
+                if clock_pub is not None and stamp != last_clock:
+                    _stamp(clock_msg.clock, stamp)
+                    clock_pub.publish(clock_msg)
+                    last_clock = stamp
+                pubs[topic].publish(bytes(data))
+                published += 1
+            if not args.loop:
+                break
+        # Reliable readers acknowledge on the writer's next heartbeat (up to ~3 s with Fast
+        # DDS): wait for that, in short slices so SIGINT/SIGTERM still end the wait at once.
+        deadline = time.monotonic() + ACK_TIMEOUT_S
+        pending = list(waiting)
+        while pending and time.monotonic() < deadline:
+            pending = [p for p in pending if not p.wait_for_all_acked(Duration(seconds=0.05))]
+    except KeyboardInterrupt:
+        pass
+    finally:
+        # done: a signal arriving during the teardown must not turn into a traceback
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        source.close()
+        print(f"{NAME}: published {published} message(s)", flush=True)
+        try:
+            rclpy.shutdown()
+        except Exception:  # noqa: BLE001
+            pass
+    return 0
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def main(argv=None):
+    argv = list(sys.argv if argv is None else argv)
+    try:
+        from rclpy.utilities import remove_ros_args
+        own = remove_ros_args(argv)[1:]
+    except ImportError:  # pragma: no cover
+        own = argv[1:]
+    signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        args = parse_args(own)
+        code = _replay(args, argv)
+    except UsageError as exc:
+        print(f"{NAME}: {bagio.one_line(exc)}", file=sys.stderr)
+        code = 2
+    except bagio.BagError as exc:
+        print(f"{NAME}: {bagio.one_line(exc)}", file=sys.stderr)
+        code = 2
+    except KeyboardInterrupt:
+        code = 0
+    sys.exit(code)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# Every controller on identical seas (same seeds), ours beside the paper's Tables 4 and 6.
+#
+#   scripts/compare.sh [--case 1|2] [--seeds N] [--out DIR] [--core] [--duration S]
+#                      [--controllers "rafc afc fuzzy mcf pid"]
+#
+# Default: one recorded ROS run per controller and seed (scripts/run_case.sh, lockstep) in
+# DIR/runs/, then DIR/table.md, DIR/table.json (mean and spread over seeds) and
+# DIR/overlay.png. --core uses the in-memory closed loop instead (same numbers for the same
+# seeds, much faster, nothing recorded). DIR defaults to runs/compare_case<N>_<time>.
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+die() { echo "compare.sh: $*" >&2; exit 2; }
+case_no=1; seeds=1; out=""; core=0; duration=""; controllers="rafc afc fuzzy mcf pid"
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --case) [ $# -ge 2 ] || die "--case needs 1 or 2"; case_no="$2"; shift 2;;
+    --seeds) [ $# -ge 2 ] || die "--seeds needs a number"; seeds="$2"; shift 2;;
+    --out) [ $# -ge 2 ] || die "--out needs a directory"; out="$2"; shift 2;;
+    --duration) [ $# -ge 2 ] || die "--duration needs seconds"; duration="$2"; shift 2;;
+    --controllers) [ $# -ge 2 ] || die "--controllers needs names"; controllers="$2"; shift 2;;
+    --core) core=1; shift;;
+    -h|--help) sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; exit 0;;
+    *) die "unknown argument '$1' (see --help)";;
+  esac
+done
+case "$case_no" in 1|2) ;; *) die "--case '$case_no': must be 1 or 2";; esac
+[[ "$seeds" =~ ^[1-9][0-9]*$ ]] || die "--seeds '$seeds': must be a positive integer"
+DPS_SETUP_QUIET=1 "$here/setup.sh"
+# shellcheck disable=SC1091
+. "$here/env.sh"
+[ -n "$out" ] || out="$DPS_REPO/runs/compare_case${case_no}_$(date +%Y%m%d-%H%M%S)"
+mkdir -p "$out"
+if [ "$core" = 1 ]; then
+  steps=()
+  [ -n "$duration" ] && steps=(--steps "$(python -c "print(int(round(float('$duration') / 0.1)))")")
+  # shellcheck disable=SC2086
+  exec python -m dps_tools.compare --core --case "$case_no" --seeds "$seeds" \
+    --controllers $controllers --out "$out" "${steps[@]}"
+fi
+dirs=()
+for ((s = 0; s < seeds; s++)); do
+  for c in $controllers; do
+    d="$out/runs/${c}_seed$s"
+    extra=()
+    [ -n "$duration" ] && extra=(--duration "$duration")
+    echo "compare.sh: case $case_no, $c, seed $s"
+    "$here/run_case.sh" --case "$case_no" --controller "$c" --seed "$s" --out "$d" "${extra[@]}" \
+      | grep -vE '^run_case: t = |^\|' || { echo "compare.sh: run $c seed $s failed" >&2; exit 1; }
+    dirs+=("$d")
+  done
+done
+python -m dps_tools.compare --case "$case_no" --seeds "$seeds" --runs "${dirs[@]}" --out "$out"
+echo "compare.sh: results in $out"

@@ -1,0 +1,437 @@
+"""Tests of the pure dps_sim core: vessel helpers, environment, plant (numpy only)."""
+import math
+
+import numpy as np
+import pytest
+
+from dps_sim.environment import (Environment, EnvironmentConfig, pm_spectrum, sinc,
+                                 sinc_prime, wave_slots)
+from dps_sim.plant import Plant, PlantConfig
+from dps_sim.vessel import (NC_D, NC_M, NC_TAU_MAX, check_spd, rotation, saturate,
+                            wrap_angle)
+
+OFF = EnvironmentConfig(enabled=False)
+SPEC_STD = np.array([1.5e5, 1.3e5, 4.8e6])          # spec section 3, psi = 20 deg
+
+
+def reference_wave_loads(env, i, t, eta):
+    """Spec section 3 Froude-Krylov formulas, written out plainly for one vessel."""
+    cfg, c = env.config, env.wave_components[i]
+    x, y, psi = eta
+    br = c.beta - psi
+    a = c.k * np.cos(br) * cfg.L / 2
+    b = c.k * np.sin(br) * cfg.B / 2
+    Z = (1 - np.exp(-c.k * cfg.T)) / c.k
+    th = c.omega * t + c.phase - c.k * (x * np.cos(c.beta) + y * np.sin(c.beta))
+    rgz = cfg.rho * cfg.g * c.amplitude * Z * cfg.wave_scale
+    X = -2 * rgz * cfg.B * sinc(b) * np.sin(a) * np.sin(th)
+    Y = -2 * rgz * cfg.L * sinc(a) * np.sin(b) * np.sin(th)
+    N = rgz * (cfg.B ** 2 * np.sin(a) * sinc_prime(b)
+               - cfg.L ** 2 * np.sin(b) * sinc_prime(a)) * np.cos(th)
+    return np.array([X.sum(), Y.sum(), N.sum()])
+
+
+def run(plant, tau, n):
+    out = np.empty((n + 1, plant.batch, 6))
+    out[0] = np.hstack([plant.eta, plant.nu])
+    for i in range(n):
+        plant.step(tau)
+        out[i + 1] = np.hstack([plant.eta, plant.nu])
+    return out
+
+
+# ----------------------------------------------------------------------------- vessel
+def test_rotation_orthonormal_many_headings():
+    psi = np.linspace(-20.0, 20.0, 1001)
+    J = rotation(psi)
+    assert J.shape == (1001, 3, 3)
+    eye = np.broadcast_to(np.eye(3), J.shape)
+    assert np.allclose(J @ np.swapaxes(J, -1, -2), eye, atol=1e-14)
+    assert np.allclose(np.linalg.det(J), 1.0, atol=1e-14)
+    assert rotation(0.3).shape == (3, 3)
+    assert rotation(np.zeros((4, 2))).shape == (4, 2, 3, 3)
+    # body surge at heading 90 deg moves east
+    assert np.allclose(rotation(np.pi / 2) @ [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], atol=1e-15)
+
+
+def test_wrap_angle_range():
+    a = np.concatenate([np.linspace(-50, 50, 10001), [np.pi, -np.pi, 3 * np.pi, -3 * np.pi,
+                                                      np.nextafter(np.pi, 4), 0.0]])
+    w = wrap_angle(a)
+    assert np.all(w > -np.pi) and np.all(w <= np.pi)
+    assert np.allclose(np.sin(w), np.sin(a), atol=1e-12)
+    assert np.allclose(np.cos(w), np.cos(a), atol=1e-12)
+    assert wrap_angle(-np.pi) == np.pi and wrap_angle(np.pi) == np.pi
+    assert isinstance(wrap_angle(1.0), float)
+
+
+def test_saturate_clips_and_flags_per_dof():
+    tau = np.array([[3e6, -1e6, -4e6], [0.0, 2.272e6, 5e6]])
+    sat, flag = saturate(tau, -NC_TAU_MAX, NC_TAU_MAX)
+    assert np.array_equal(sat, [[2.268e6, -1e6, -3.674e6], [0.0, 2.272e6, 3.674e6]])
+    assert np.array_equal(flag, [[True, False, True], [False, False, True]])
+    # asymmetric limits, scalar-shaped input
+    sat, flag = saturate([1.0, -5.0, 2.0], [-1.0, -2.0, 3.0], [0.5, 2.0, 4.0])
+    assert np.array_equal(sat, [0.5, -2.0, 3.0]) and flag.tolist() == [True, True, True]
+
+
+def test_plant_saturates_and_reports():
+    p = Plant(PlantConfig(environment=OFF), seeds=[0, 1])
+    cmd = np.array([[1e7, 1e3, -1e8], [-1e3, -1e7, 1e2]])
+    applied = p.step(cmd)
+    assert np.array_equal(applied, [[2.268e6, 1e3, -3.674e6], [-1e3, -2.272e6, 1e2]])
+    assert np.array_equal(p.last_saturated, [[True, False, True], [False, True, False]])
+    assert np.array_equal(p.last_tau, applied)
+    # the applied force is what was integrated: u after one step ~ dt X / M11
+    assert p.nu[0, 0] == pytest.approx(0.1 * 2.268e6 / NC_M[0, 0], rel=1e-3)
+    applied = p.step([0.0, 0.0, 0.0])          # (3,) broadcasts to the batch
+    assert applied.shape == (2, 3) and not p.last_saturated.any()
+    with pytest.raises(ValueError, match="finite"):
+        p.step([np.nan, 0.0, 0.0])
+    with pytest.raises(ValueError, match="shape"):
+        p.step(np.zeros(4))
+
+
+def test_check_spd():
+    assert check_spd(NC_M, "M").shape == (3, 3)
+    for bad in (np.diag([1.0, -1.0, 1.0]), [[1.0, 2.0], [0.0, 1.0]], np.ones((2, 3)),
+                [[1.0, np.nan], [np.nan, 1.0]]):
+        with pytest.raises(ValueError, match="^Mx is not symmetric positive definite: ") as e:
+            check_spd(bad, "Mx")
+        assert "\n" not in str(e.value)
+
+
+# ------------------------------------------------------------------------ plant basics
+def test_steady_surge_speed_equals_tau_over_d11():
+    tau = 1.0e5
+    p = Plant(PlantConfig(dt=0.5, environment=OFF), seeds=[0])
+    for _ in range(4000):                               # 2000 s = 19 time constants
+        p.step([tau, 0.0, 0.0])
+    assert p.nu[0, 0] == pytest.approx(tau / NC_D[0, 0], rel=1e-3)
+    assert abs(p.nu[0, 1]) < 1e-12 and abs(p.nu[0, 2]) < 1e-15
+    assert p.t == pytest.approx(2000.0) and p.k == 4000
+
+
+def test_free_surge_decay_is_exponential():
+    u0 = 1.5
+    p = Plant(PlantConfig(nu0=[u0, 0.0, 0.0], environment=OFF), seeds=[0])
+    traj = run(p, np.zeros(3), 3000)
+    t = 0.1 * np.arange(3001)
+    lam = NC_D[0, 0] / NC_M[0, 0]
+    assert np.allclose(traj[:, 0, 3], u0 * np.exp(-lam * t), rtol=1e-9, atol=0)
+    assert np.allclose(traj[:, 0, 0], u0 / lam * (1 - np.exp(-lam * t)), rtol=1e-9, atol=1e-12)
+
+
+def test_rk4_error_falls_sixteen_fold_when_h_halves():
+    """Full environment (waves, wind, current) with turning motion, against h = 0.0125 s."""
+    env = EnvironmentConfig(current_ramp_s=0.0)
+
+    def final(h, T=20.0):
+        p = Plant(PlantConfig(dt=h, eta0=[0.0, 0.0, 0.2], nu0=[1.0, 0.3, 0.01],
+                              environment=env), seeds=[3])
+        for _ in range(int(round(T / h))):
+            p.step([1e6, -5e5, 2e6])
+        return np.concatenate([p.eta[0], p.nu[0]])
+
+    ref = final(0.0125)
+    e = [np.max(np.abs(final(h) - ref)) for h in (0.2, 0.1, 0.05)]
+    ratios = [e[0] / e[1], e[1] / e[2]]
+    print("RK4 errors", e, "ratios", ratios)
+    assert all(10.0 < r < 22.0 for r in ratios)
+    assert e[1] < 1e-7                      # h = 0.1 s: well under a micrometre
+
+
+# ------------------------------------------------------------------------ environment
+def test_wave_spectrum_recovers_hs():
+    """Hs = 4 sqrt(m0), m0 = sum a^2/2. One random frequency per bin samples S, so a single
+    realisation scatters by about 2 % (1 sigma); the band [0.3, 3] wp itself holds 0.794 m."""
+    cfg = EnvironmentConfig()
+    env = Environment(cfg, seeds=range(60))
+    hs = np.array([4 * math.sqrt(np.sum(c.amplitude ** 2 / 2)) for c in env.wave_components])
+    print("realised Hs: mean", hs.mean(), "min", hs.min(), "max", hs.max())
+    assert abs(hs.mean() / cfg.hs - 1) < 0.02
+    assert np.mean(np.abs(hs / cfg.hs - 1) < 0.05) >= 0.9
+    assert np.all(np.abs(hs / cfg.hs - 1) < 0.08)
+    big = Environment(EnvironmentConfig(hs=3.0), seeds=[0]).wave_components[0]
+    assert np.sum(big.amplitude ** 2) == pytest.approx(
+        (3.0 / 0.8) ** 2 * np.sum(env.wave_components[0].amplitude ** 2), rel=1e-12)
+
+
+def test_wave_components_follow_spectrum_and_spreading():
+    cfg = EnvironmentConfig()
+    c = Environment(cfg, seeds=[7]).wave_components[0]
+    nf, nd = cfg.n_frequencies, cfg.n_directions
+    lo, hi = cfg.freq_min_factor * cfg.wp, cfg.freq_max_factor * cfg.wp
+    dw, dmu = (hi - lo) / nf, np.pi / nd
+    assert np.all((c.omega >= lo) & (c.omega < hi))
+    # one random frequency per bin: all components of a bin share it
+    bins = np.floor((c.omega - lo) / dw).astype(int)
+    for i in np.unique(bins):
+        assert np.unique(c.omega[bins == i]).size == 1
+    mu = c.beta - math.radians(cfg.wave_direction_deg)
+    assert np.all(np.abs(mu) < np.pi / 2)
+    spread = np.cos(mu) ** (2 * cfg.spreading_s) / (3 * np.pi / 8)   # s = 2 normaliser
+    energy = pm_spectrum(c.omega, cfg.hs, cfg.wp) * spread * dw * dmu
+    assert np.allclose(c.amplitude ** 2 / 2, energy, rtol=1e-12)
+    assert np.all(energy >= cfg.energy_limit * energy.max())
+    assert np.allclose(c.k, c.omega ** 2 / cfg.g)
+    assert np.all((c.phase >= 0) & (c.phase < 2 * np.pi))
+    assert 100 < c.omega.size < nf * nd and c.omega.size <= wave_slots(cfg).sum()
+
+
+def test_wave_loads_match_plain_formulas():
+    env = Environment(EnvironmentConfig(wave_scale=1.3), seeds=[1, 5, 7])
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        t = rng.uniform(0, 9000)
+        eta = np.column_stack([rng.uniform(-500, 500, 3), rng.uniform(-500, 500, 3),
+                               rng.uniform(-7, 7, 3)])
+        wave, _ = env.loads(t, eta)
+        for i in range(3):
+            assert np.allclose(wave[i], reference_wave_loads(env, i, t, eta[i]),
+                               rtol=1e-9, atol=1e-4)
+
+
+def test_sinc_small_arguments_and_exact_alignment():
+    x = np.array([0.0, 1e-300, 1e-12, -1e-6, 9.99e-5, 1e-4, 1e-3, 0.5, -2.0, 30.0])
+    assert sinc(0.0) == 1.0 and sinc_prime(0.0) == 0.0
+    s, sp = sinc(x), sinc_prime(x)
+    assert np.all(np.isfinite(s)) and np.all(np.isfinite(sp))
+    # series -x/3 + x^3/30 and the direct form agree where both are accurate
+    assert np.allclose(sp[2:6], -x[2:6] / 3, rtol=1e-7, atol=0)
+    big = x[6:]
+    assert np.allclose(sp[6:], (big * np.cos(big) - np.sin(big)) / big ** 2, rtol=1e-9)
+    assert np.allclose(s[6:], np.sin(big) / big, rtol=1e-15)
+    # heading exactly along / across a wave component: b = 0 or a = 0 exactly
+    env = Environment(EnvironmentConfig(n_directions=9), seeds=[2])
+    c = env.wave_components[0]
+    for psi in (c.beta[0], c.beta[0] - np.pi / 2, math.radians(30.0)):
+        eta = np.array([10.0, -3.0, psi])
+        wave, _ = env.loads(12.3, eta)
+        assert np.all(np.isfinite(wave))
+        assert np.allclose(wave[0], reference_wave_loads(env, 0, 12.3, eta), rtol=1e-9,
+                           atol=1e-4)
+
+
+def test_plant_loads_equal_direct_evaluation():
+    """The plant rotates wave phasors between stages and steps (Environment.bind); its loads
+    must equal a from-scratch evaluation at the same time and state, across re-anchoring."""
+    p = Plant(PlantConfig(nu0=[0.8, -0.3, 0.01]), seeds=[9])
+    env = Environment(p.config.environment, seeds=[9])
+    worst = 0.0
+    for _ in range(230):
+        t, eta = p.t, p.eta.copy()
+        p.step([5e5, 2e5, 3e6])
+        wave, wind = env.loads(t, eta)
+        assert np.array_equal(p.last_loads["wind"], wind)
+        worst = max(worst, np.max(np.abs(p.last_loads["wave"] - wave) / SPEC_STD))
+    assert worst < 1e-12
+
+
+def long_run_std(env, i, psi):
+    """Exact long-run std of the wave loads at eta = (0, 0, psi): components of one frequency
+    bin share omega, so they add as phasors; different bins are incoherent."""
+    cfg, c = env.config, env.wave_components[i]
+    br = c.beta - psi
+    a, b = c.k * np.cos(br) * cfg.L / 2, c.k * np.sin(br) * cfg.B / 2
+    rgz = cfg.rho * cfg.g * c.amplitude * (1 - np.exp(-c.k * cfg.T)) / c.k
+    amp = np.stack([-2 * rgz * cfg.B * sinc(b) * np.sin(a), -2 * rgz * cfg.L * sinc(a) * np.sin(b),
+                    rgz * (cfg.B ** 2 * np.sin(a) * sinc_prime(b)
+                           - cfg.L ** 2 * np.sin(b) * sinc_prime(a))])
+    var = 0.0
+    for w in np.unique(c.omega):
+        sel = c.omega == w
+        var = var + np.abs((amp[:, sel] * np.exp(1j * c.phase[sel])).sum(axis=1)) ** 2 / 2
+    return np.sqrt(var)
+
+
+def test_wave_load_std_near_spec_at_20_deg():
+    psi = math.radians(20.0)
+    env = Environment(EnvironmentConfig(), seeds=range(32))
+    std = np.array([long_run_std(env, i, psi) for i in range(32)])
+    mean = std.mean(axis=0)
+    print("wave load std at psi = 20 deg (X N, Y N, N N*m), mean of 32 seeds:",
+          np.round(mean, -3), "spec", SPEC_STD)
+    assert np.all(np.abs(mean / SPEC_STD - 1) < 0.35)
+    # the simulated time series has that std (2 h, 4 seeds)
+    env4 = Environment(EnvironmentConfig(), seeds=range(4))
+    eta = np.tile([0.0, 0.0, psi], (4, 1))
+    series = np.array([env4.loads(t, eta)[0] for t in np.arange(0.0, 7200.0, 1.1)])
+    assert np.allclose(series.std(axis=0), std[:4], rtol=0.15)
+    assert np.all(np.abs(series.mean(axis=0)) < 0.1 * series.std(axis=0))
+
+
+def test_wind_quadratic_and_heading_relative():
+    def wind(speed, psi, direction=20.0):
+        cfg = EnvironmentConfig(waves_enabled=False, current_enabled=False,
+                                wind_speed=speed, wind_direction_deg=direction)
+        return Environment(cfg, seeds=[0]).loads(0.0, [0.0, 0.0, psi])[1][0]
+
+    w = wind(2.0, math.radians(20.0))               # wind from astern (blowing towards 20 deg)
+    assert w[0] > 0 and abs(w[1]) < 1e-9 * w[0] and abs(w[2]) < 1e-9 * w[0]
+    assert 100.0 < np.linalg.norm(wind(2.0, 0.0)[:2]) < 1000.0      # "about 0.3 kN"
+    assert np.allclose(wind(6.0, 0.4), 9.0 * wind(2.0, 0.4), rtol=1e-12)
+    beam = wind(10.0, math.radians(20.0 - 90.0))    # blowing towards starboard
+    assert beam[1] > 0 and abs(beam[0]) < 1e-9 * beam[1]
+    turned = wind(3.0, 1.0 + 0.5, direction=50.0 + math.degrees(0.5))
+    assert np.allclose(wind(3.0, 1.0, direction=50.0), turned, rtol=1e-9)
+
+
+def test_current_ramp_and_direction():
+    env = Environment(EnvironmentConfig(), seeds=[0, 1])
+    bc = math.radians(30.0)
+    for t, frac in ((0.0, 0.0), (450.0, 0.5), (900.0, 1.0), (1800.0, 1.0)):
+        nu_c = env.current_velocity(t, [0.0, bc])
+        assert nu_c.shape == (2, 3)
+        assert np.allclose(nu_c[0], [2.0 * frac * math.cos(bc), 2.0 * frac * math.sin(bc), 0],
+                           atol=1e-12)
+        assert np.allclose(nu_c[1], [2.0 * frac, 0.0, 0.0], atol=1e-12)
+    step = Environment(EnvironmentConfig(current_ramp_s=0.0, current_scale=0.5), seeds=[0])
+    assert np.allclose(step.current_velocity(0.0, bc), [[1.0, 0.0, 0.0]], atol=1e-12)
+    # the plant reports the current it integrates, at the start of the step
+    p = Plant(PlantConfig(eta0=[0.0, 0.0, 0.3]), seeds=[4])
+    for _ in range(20):
+        p.step(np.zeros(3))
+    t0, psi0 = p.t, p.eta[:, 2].copy()
+    p.step(np.zeros(3))
+    assert np.array_equal(p.last_loads["current_velocity"],
+                          p.environment.current_velocity(t0, psi0))
+    assert p.last_loads["current_velocity"][0, 0] > 0
+
+
+def test_switches_turn_parts_off():
+    eta = np.array([5.0, -7.0, 0.4])
+    full = Environment(EnvironmentConfig(), seeds=[3])
+    w, wi = full.loads(100.0, eta)
+    assert np.all(w != 0) and np.all(wi != 0) and np.any(full.current_velocity(100.0, 0.4) != 0)
+    for flags in ({"enabled": False}, {"waves_enabled": False, "wind_enabled": False,
+                                       "current_enabled": False},
+                  {"wave_scale": 0.0, "wind_scale": 0.0, "current_scale": 0.0}):
+        env = Environment(EnvironmentConfig(**flags), seeds=[3])
+        w0, wi0 = env.loads(100.0, eta)
+        assert not w0.any() and not wi0.any() and not env.current_velocity(100.0, 0.4).any()
+    only_waves = Environment(EnvironmentConfig(wind_enabled=False, current_enabled=False), [3])
+    w1, wi1 = only_waves.loads(100.0, eta)
+    assert np.array_equal(w1, w) and not wi1.any()
+    assert np.allclose(Environment(EnvironmentConfig(wave_scale=2.0), [3]).loads(100.0, eta)[0],
+                       2 * w, rtol=1e-12)
+    # switching wind off must not change the wave realisation
+    assert np.array_equal(only_waves.wave_components[0].phase, full.wave_components[0].phase)
+
+
+# ---------------------------------------------------------------- determinism and batch
+def test_same_seed_same_trajectory_different_seed_differs():
+    cfg = PlantConfig(uncertainty=0.2)
+    tau = np.array([2e5, -1e5, 3e5])
+    a = run(Plant(cfg, seeds=[11]), tau, 300)
+    b = run(Plant(cfg, seeds=[11]), tau, 300)
+    c = run(Plant(cfg, seeds=[12]), tau, 300)
+    assert np.array_equal(a, b)
+    assert np.max(np.abs(a - c)) > 1e-3
+
+
+def test_batch_equals_single_runs_bit_for_bit():
+    seeds = [5, 0, 17, 5, 123456789]
+    cfg = PlantConfig(uncertainty=0.2, eta0=[1.0, -2.0, 0.35], nu0=[0.2, 0.0, 0.001])
+    rng = np.random.default_rng(0)
+    taus = rng.uniform(-3e6, 3e6, (400, len(seeds), 3))        # saturates now and then
+    taus[:, 3] = taus[:, 0]
+    batch = Plant(cfg, seeds=seeds)
+    singles = [Plant(cfg, seeds=[s]) for s in seeds]
+    for k in range(400):
+        batch.step(taus[k])
+        for i, p in enumerate(singles):
+            p.step(taus[k, i])
+    for i, p in enumerate(singles):
+        assert np.array_equal(batch.eta[i], p.eta[0])
+        assert np.array_equal(batch.nu[i], p.nu[0])
+        assert np.array_equal(batch.M_true[i], p.M_true[0])
+        for key in ("wave", "wind", "current_velocity"):
+            assert np.array_equal(batch.last_loads[key][i], p.last_loads[key][0])
+    assert np.array_equal(batch.eta[0], batch.eta[3])           # same seed twice
+
+
+def test_state_arrays_are_not_mutated_by_later_steps():
+    p = Plant(PlantConfig(), seeds=[0])
+    eta, nu, loads = p.eta, p.nu, p.last_loads
+    p.step([1e5, 0.0, 0.0])
+    w = p.last_loads["wave"].copy()
+    p.step([1e5, 0.0, 0.0])
+    assert not eta.any() and not nu.any() and not loads["wave"].any()
+    assert not np.array_equal(w, p.last_loads["wave"])
+
+
+def test_uncertainty_bounded_seeded_and_spd():
+    u = 0.2
+    seeds = list(range(40))
+    p = Plant(PlantConfig(uncertainty=u, environment=OFF), seeds=seeds)
+    nz_m, nz_d = NC_M != 0, NC_D != 0
+    fm = p.M_true[:, nz_m] / NC_M[nz_m]
+    fd = p.D_true[:, nz_d] / NC_D[nz_d]
+    for f in (fm, fd):
+        assert np.all((f >= 1 - u) & (f <= 1 + u))
+        assert f.std() > 0.05                                # actually perturbed
+    assert np.all(p.M_true[:, ~nz_m] == 0) and np.all(p.D_true[:, ~nz_d] == 0)
+    assert np.array_equal(p.D_true, np.swapaxes(p.D_true, 1, 2))
+    for M in p.M_true:
+        check_spd(M, "M_true")
+    again = Plant(PlantConfig(uncertainty=u, environment=OFF), seeds=[3])
+    assert np.array_equal(again.M_true[0], p.M_true[3])
+    assert not np.array_equal(p.M_true[3], p.M_true[4])
+    nominal = Plant(PlantConfig(environment=OFF), seeds=[3])
+    assert np.array_equal(nominal.M_true[0], NC_M) and np.array_equal(nominal.D_true[0], NC_D)
+
+
+# ------------------------------------------------------------------------- validation
+PLANT_BAD = [
+    ({"dt": 0.0}, "dt"), ({"dt": -0.1}, "dt"), ({"dt": float("nan")}, "dt"),
+    ({"M": np.diag([1.0, -1.0, 1.0])}, "M"), ({"M": [[1.0, 0.5, 0], [0, 1, 0], [0, 0, 1]]}, "M"),
+    ({"M": np.full((3, 3), np.nan)}, "M"), ({"M": np.eye(2)}, "M"),
+    ({"D": np.diag([1.0, np.inf, 1.0])}, "D"),
+    ({"tau_min": NC_TAU_MAX}, "tau_max"), ({"tau_max": [1.0, 2.0]}, "tau_max"),
+    ({"tau_min": [np.nan, 0.0, 0.0]}, "tau_min"),
+    ({"eta0": [0.0, np.nan, 0.0]}, "eta0"), ({"nu0": [0.0, 0.0]}, "nu0"),
+    ({"uncertainty": 1.0}, "uncertainty"), ({"uncertainty": -0.1}, "uncertainty"),
+    ({"uncertainty": float("inf")}, "uncertainty"),
+]
+ENV_BAD = [
+    ({"hs": -0.8}, "hs"), ({"hs": float("nan")}, "hs"), ({"wp": 0.0}, "wp"),
+    ({"n_frequencies": 0}, "n_frequencies"), ({"n_directions": 2.5}, "n_directions"),
+    ({"wind_speed": float("inf")}, "wind_speed"), ({"current_ramp_s": -1.0}, "current_ramp_s"),
+    ({"energy_limit": 1.5}, "energy_limit"), ({"freq_max_factor": 0.2}, "freq_max_factor"),
+    ({"spreading_s": -1.0}, "spreading_s"), ({"rho": 0.0}, "rho"),
+    ({"enabled": "yes"}, "enabled"), ({"wave_scale": -1.0}, "wave_scale"),
+    ({"current_speed": float("nan")}, "current_speed"), ({"T": -4.6}, "T"),
+]
+
+
+@pytest.mark.parametrize("kwargs,field", PLANT_BAD)
+def test_plant_validate_rejects(kwargs, field):
+    cfg = PlantConfig(**kwargs)
+    with pytest.raises(ValueError, match=rf"PlantConfig\.{field}\b") as e:
+        cfg.validate()
+    assert "\n" not in str(e.value)
+    with pytest.raises(ValueError):
+        Plant(cfg, seeds=[0])
+
+
+@pytest.mark.parametrize("kwargs,field", ENV_BAD)
+def test_environment_validate_rejects(kwargs, field):
+    cfg = EnvironmentConfig(**kwargs)
+    with pytest.raises(ValueError, match=rf"EnvironmentConfig\.{field}\b") as e:
+        cfg.validate()
+    assert "\n" not in str(e.value)
+    with pytest.raises(ValueError, match=rf"EnvironmentConfig\.{field}\b"):
+        Plant(PlantConfig(environment=cfg), seeds=[0])
+
+
+def test_defaults_validate_and_bad_seeds_rejected():
+    PlantConfig().validate()
+    EnvironmentConfig().validate()
+    for seeds in ([], [-1], [1.5], ["a"]):
+        with pytest.raises(ValueError, match="seeds"):
+            Plant(PlantConfig(), seeds=seeds)
+    with pytest.raises(ValueError, match="eta0"):
+        Plant(PlantConfig(eta0=np.zeros((2, 3))), seeds=[0, 1, 2])
+    p = Plant(PlantConfig(eta0=[[1.0, 0, 0], [2.0, 0, 0]]), seeds=[0, 1])
+    assert p.eta[:, 0].tolist() == [1.0, 2.0]
