@@ -2,21 +2,22 @@
 # The main job: run one case study through ROS 2 and record, score and plot it.
 #
 #   scripts/run_case.sh [--case 1|2] [--controller rafc|afc|fuzzy|mcf|pid] [--seed N]
-#                       [--out DIR] [--realtime [FACTOR]] [--duration S]
+#                       [--out DIR] [--realtime [FACTOR]] [--duration S] [--params FILE]
 #
 # Starts recorder, controller, waypoint and plant nodes as separate processes (no ros2
 # launch), lockstep by default, shows progress, ends when the path is done, then scores and
 # plots into runs/<name>/ (bag/, metrics.json, metrics.md, *.png, logs/). With no arguments:
 # case 1 with RAFC, printed beside the paper's RAFC column. Ctrl-C stops every process and
 # leaves a complete, scoreable bag. A failed node stops all others; the script exits non-zero
-# with that node's error.
+# with that node's error. --params gives a ROS parameter YAML file to every node
+# (sections plant_node, waypoint_node, rafc_node, ..., or /** for all).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 
-usage() { sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; }
 die() { echo "run_case.sh: $*" >&2; exit 2; }
 
-case_no=1; controller=rafc; seed=0; out=""; mode=lockstep; rate=1.0; duration=""
+case_no=1; controller=rafc; seed=0; out=""; mode=lockstep; rate=1.0; duration=""; params=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --case) [ $# -ge 2 ] || die "--case needs 1 or 2"; case_no="$2"; shift 2;;
@@ -24,6 +25,7 @@ while [ $# -gt 0 ]; do
     --seed) [ $# -ge 2 ] || die "--seed needs a number"; seed="$2"; shift 2;;
     --out) [ $# -ge 2 ] || die "--out needs a directory"; out="$2"; shift 2;;
     --duration) [ $# -ge 2 ] || die "--duration needs seconds"; duration="$2"; shift 2;;
+    --params) [ $# -ge 2 ] || die "--params needs a YAML file"; params="$2"; shift 2;;
     --realtime)
       mode=realtime; shift
       if [ $# -gt 0 ] && [[ "$1" =~ ^[0-9]+([.][0-9]+)?$ ]]; then rate="$1"; shift; fi;;
@@ -37,6 +39,10 @@ case "$controller" in rafc|afc|fuzzy|mcf|pid) ;; *) die "--controller '$controll
 if [ -n "$duration" ]; then
   [[ "$duration" =~ ^[0-9]*[.]?[0-9]+$ ]] && [[ ! "$duration" =~ ^[0.]+$ ]] \
     || die "--duration '$duration': must be a positive number of seconds"
+fi
+if [ -n "$params" ]; then
+  [ -f "$params" ] || die "--params '$params': no such file"
+  params="$(cd "$(dirname "$params")" && pwd)/$(basename "$params")"
 fi
 [[ "$rate" =~ ^[0-9]*[.]?[0-9]+$ ]] && [[ ! "$rate" =~ ^[0.]+$ ]] || die "--realtime '$rate': must be a positive number"
 
@@ -92,6 +98,7 @@ trap on_signal INT TERM
 # they set are numbers they computed; this makes the lockstep loop markedly faster.
 export PYTHONOPTIMIZE=1
 ros=(--ros-args --log-level info)
+[ -n "$params" ] && ros+=(--params-file "$params")
 start recorder dps_tools recorder_node "${ros[@]}" -p output:="$out/bag" \
   -p "custom_data:=[case=$case_no, controller=$controller, seed=$seed, mode=$mode]"
 for _ in $(seq 1 300); do

@@ -5,6 +5,7 @@ matches late (discovery of a recorder or a controller can complete after the fir
 still gets every sample the lockstep handshake and the recording need; the path is latched
 (depth 1). /clock is volatile, as ROS tools expect.
 """
+from dps_common import stamps
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 STATE = "state"
@@ -44,14 +45,13 @@ def clock_qos():
 
 
 def stamp_from_seconds(stamp, seconds):
-    """Fill a builtin_interfaces/Time in place from float seconds (exact for t = k * dt)."""
-    nanoseconds = int(round(seconds * 1e9))
-    stamp.sec, stamp.nanosec = divmod(nanoseconds, 1_000_000_000)
+    """Fill a builtin_interfaces/Time in place from float seconds (nanosecond rounding)."""
+    stamp.sec, stamp.nanosec = stamps.split(seconds)
     return stamp
 
 
 def seconds_from_stamp(stamp):
-    return stamp.sec + stamp.nanosec * 1e-9
+    return stamps.seconds(stamp.sec, stamp.nanosec)
 
 
 # Every topic of the suite: name -> (ROS type, QoS factory). The recorder records these.

@@ -35,6 +35,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from dps_common import stamps
+
 METADATA = "metadata.yaml"
 VERSION = 9
 ROS_DISTRO = "jazzy"
@@ -648,10 +650,10 @@ def _flatten(prefix, msg, row):
         if _is_msg(value):
             if value.__msgtype__ == "builtin_interfaces/msg/Time":
                 row[key + "_ns"] = value.sec * 1_000_000_000 + value.nanosec
-                row[key] = value.sec + value.nanosec * 1e-9
+                row[key] = stamps.seconds(value.sec, value.nanosec)
             elif value.__msgtype__ == "std_msgs/msg/Header" and not prefix:
                 row["stamp_ns"] = value.stamp.sec * 1_000_000_000 + value.stamp.nanosec
-                row["t"] = value.stamp.sec + value.stamp.nanosec * 1e-9
+                row["t"] = stamps.seconds(value.stamp.sec, value.stamp.nanosec)
                 row["frame_id"] = value.frame_id
             else:
                 _flatten(key + ".", value, row)

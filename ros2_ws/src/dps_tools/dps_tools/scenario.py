@@ -10,6 +10,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from dps_common import stamps
 from dps_control.controllers import make_controller
 from dps_control.paths import ReferenceGenerator, case_duration, case_path
 from dps_sim.environment import EnvironmentConfig
@@ -58,7 +59,7 @@ def observed_eta(eta):
 def run_core(sc, controller="rafc", seeds=(0,), n_steps=None, controller_params=None):
     """Closed loop of `sc` with `controller` for B = len(seeds) vessels (batch form).
 
-    Returns a dict of arrays: t (n+1,), eta, nu (B, n+1, 3) for the states 0..n; for the
+    Returns a dict of arrays: t (n+1,) (step times as their stamps give them back), eta, nu (B, n+1, 3) for the states 0..n; for the
     steps 0..n-1: tau, tau_cmd (B, n, 3), saturated (B, n, 3), eta_d, eta_d_dot,
     eta_target (n, 3), waypoint_index (n,), and status entries theta_min/max/norm, s,
     delta_rc (B, n, 3).
@@ -71,7 +72,7 @@ def run_core(sc, controller="rafc", seeds=(0,), n_steps=None, controller_params=
                            **(controller_params or {}))
     gen = ReferenceGenerator(sc.path, sc.dt)
     out = {
-        "t": np.arange(n + 1) * sc.dt,
+        "t": np.array([stamps.step_time(k, sc.dt) for k in range(n + 1)]),
         "eta": np.empty((B, n + 1, 3)), "nu": np.empty((B, n + 1, 3)),
         "tau": np.empty((B, n, 3)), "tau_cmd": np.empty((B, n, 3)),
         "saturated": np.empty((B, n, 3), dtype=bool),

@@ -1,0 +1,655 @@
+"""Dynamic-positioning controllers: fuzzy, MCF, AFC, RAFC and PID (spec section 4).
+
+Pure core: numpy only (no rclpy, no dps_sim). One controller object drives a batch of B
+vessels; every ``update`` takes the state and reference of step k and returns the force of
+step k (body frame, N and N*m), saturated per DOF.
+
+Common definitions (spec section 4), per DOF i = surge, sway, yaw with m_i, d_i the diagonals
+of the nominal M, D::
+
+    e      = J(psi)^T (eta - eta_d)          heading error wrapped to (-pi, pi]
+    e_dot  = nu - J(psi)^T eta_d_dot          measured velocity, no differentiation
+    Kp     = m wn^2,  Kd = 2 zeta wn m - d
+    U      = tau_max, E = U / Kp, Edot = U / Kd, lambda = Edot / E = Kp / Kd
+    e_n    = e / E,   edot_n = e_dot / Edot   (clipped to [-1, 1] by the MFs)
+    s      = e_dot + lambda e                 filtered tracking error
+
+Around the origin the initial fuzzy system is exactly the PD law
+``theta(0)^T xi = -U (e_n + edot_n) = -(Kp e + Kd e_dot) = -Kd s``; outside it saturates at U.
+
+Controllers (see docs/departures.md for where this departs from the paper):
+
+- ``fuzzy``: fixed consequents theta(0) = -U o (saturating fuzzy PD, ref. [39]).
+- ``mcf``: multi-cascade fuzzy (the project's reading of ref. [34]): three 5-MF SISO stages
+  per DOF, position -> velocity command, velocity error -> force, and a fuzzy integral stage
+  with conditional integration.
+- ``afc``: Wang's direct adaptive fuzzy control, ``theta <- Proj(theta - Ts gamma s xi)``
+  with anti-windup and optional leakage toward theta(0).
+- ``rafc``: AFC plus the H-infinity robust term ``delta_RC = k_RC s``,
+  ``k_RC = kappa (g^2 + 1) / (2 g^2) U / Edot``.
+- ``pid``: Fossen's nonlinear MIMO PID,
+  ``tau = -Kp J^T (eta - eta_d) - Ki J^T int(eta - eta_d) - Kd (nu - J^T eta_d_dot)``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Dict, NamedTuple
+
+import numpy as np
+
+from . import fuzzy
+
+__all__ = [
+    "CONTROLLERS", "DOFS", "PAPER_DELTA_MAX", "ControlOutput", "Param", "PARAMETERS",
+    "make_controller", "parameter_table", "rotation", "wrap_angle", "body_errors",
+    "saturate", "hinf_bookkeeping",
+]
+
+CONTROLLERS = ("fuzzy", "mcf", "afc", "rafc", "pid")
+#: DOF suffixes used for per-DOF scalar parameters (body frame).
+DOFS = ("surge", "sway", "yaw")
+#: Paper's projection bounds on the fuzzy consequents (N, N, N*m), section 4.3.
+PAPER_DELTA_MAX = (9.3435e6, 8.4121e6, 1.5025e7)
+
+
+# --------------------------------------------------------------------------- helpers
+def wrap_angle(a):
+    """Wrap angles to (-pi, pi]; angles already in that interval are returned unchanged."""
+    a = np.asarray(a, dtype=float)
+    w = np.mod(a + np.pi, 2.0 * np.pi) - np.pi
+    w = np.where(w == -np.pi, np.pi, w)
+    return np.where((a > -np.pi) & (a <= np.pi), a, w)
+
+
+def rotation(psi):
+    """J(psi) (..., 3, 3): body -> earth rotation about the z (down) axis (paper eq. 3)."""
+    psi = np.asarray(psi, dtype=float)
+    c, s = np.cos(psi), np.sin(psi)
+    J = np.zeros(psi.shape + (3, 3))
+    J[..., 0, 0] = c
+    J[..., 0, 1] = -s
+    J[..., 1, 0] = s
+    J[..., 1, 1] = c
+    J[..., 2, 2] = 1.0
+    return J
+
+
+def _to_body(psi, v, cs=None):
+    """J(psi)^T v for v (B, 3) earth-frame vectors (``cs`` = (cos psi, sin psi) if known)."""
+    c, s = (np.cos(psi), np.sin(psi)) if cs is None else cs
+    vx, vy = v[..., 0], v[..., 1]
+    return np.stack((c * vx + s * vy, c * vy - s * vx, np.broadcast_to(v[..., 2], c.shape)),
+                    axis=-1)
+
+
+def _to_earth(psi, v, cs=None):
+    """J(psi) v for v (B, 3) body-frame vectors."""
+    c, s = (np.cos(psi), np.sin(psi)) if cs is None else cs
+    vx, vy = v[..., 0], v[..., 1]
+    return np.stack((c * vx - s * vy, s * vx + c * vy, v[..., 2]), axis=-1)
+
+
+def _wrap_fast(a):
+    """wrap_angle for a 1-D float array (in-range values unchanged)."""
+    out = a.copy()
+    bad = (a <= -np.pi) | (a > np.pi)
+    if bad.any():
+        w = np.mod(a[bad] + np.pi, 2.0 * np.pi) - np.pi
+        w[w == -np.pi] = np.pi
+        out[bad] = w
+    return out
+
+
+def body_errors(eta, nu, eta_d, eta_d_dot, cs=None):
+    """Common errors: earth error (heading wrapped), body e and e_dot, all (B, 3).
+
+    ``eta``, ``nu`` are (B, 3); ``eta_d``, ``eta_d_dot`` (B, 3) or (3,)."""
+    de = eta - eta_d
+    de[:, 2] = _wrap_fast(de[:, 2])
+    psi = eta[:, 2]
+    cs = (np.cos(psi), np.sin(psi)) if cs is None else cs
+    e = _to_body(psi, de, cs)
+    e_dot = nu - _to_body(psi, eta_d_dot, cs)
+    return de, e, e_dot
+
+
+def saturate(tau, tau_min, tau_max):
+    """Per-DOF saturation (paper eq. 4): returns (tau_sat, saturated bool)."""
+    tau_sat = np.minimum(np.maximum(tau, tau_min), tau_max)
+    return tau_sat, (tau >= tau_max) | (tau <= tau_min)
+
+
+# --------------------------------------------------------------------------- output
+@dataclass
+class ControlOutput:
+    """Result of one controller update (all arrays (B, 3), body frame)."""
+    tau: np.ndarray          # saturated force applied to the vessel (N, N, N*m)
+    tau_cmd: np.ndarray      # unsaturated command
+    saturated: np.ndarray    # bool, True where |tau_cmd| hit a limit
+    status: Dict[str, np.ndarray]  # s, delta_rc, theta_min, theta_max, theta_norm, projection_active
+
+
+# --------------------------------------------------------------------------- parameters
+class Param(NamedTuple):
+    """One tunable parameter: default value, description, unit, allowed range [min, max]."""
+    default: float
+    description: str
+    unit: str
+    min: float
+    max: float
+
+
+_WN = (0.2, 0.2, 0.1)
+_ZETA = (0.9, 0.9, 1.0)
+
+
+def _per_dof(prefix, defaults, description, unit, lo, hi):
+    return {f"{prefix}_{dof}": Param(float(v), f"{description} ({dof})", unit, lo, hi)
+            for dof, v in zip(DOFS, defaults)}
+
+
+_COMMON = {}
+_COMMON.update(_per_dof("wn", _WN, "design natural frequency; Kp = m wn^2", "rad/s", 1e-4, 10.0))
+_COMMON.update(_per_dof("zeta", _ZETA, "design damping ratio; Kd = 2 zeta wn m - d", "1",
+                        1e-3, 20.0))
+
+#: Defaults of the adaptive controllers (measured, see docs/departures.md).
+GAMMA_FACTOR = 0.3
+T_LEAK_S = 600.0
+
+_ADAPT = {
+    "gamma_factor": Param(GAMMA_FACTOR, "adaptation rate gamma_i = gamma_factor Kp_i wn_i / "
+                          "lambda_i (units N/m, resp. N*m/rad)", "1", 0.0, 100.0),
+    "t_leak_s": Param(T_LEAK_S, "leakage time constant pulling theta toward theta(0); "
+                      "0 disables leakage", "s", 0.0, 1e9),
+}
+_ADAPT.update(_per_dof("delta_max", PAPER_DELTA_MAX, "projection upper bound on consequents",
+                       "N or N*m", -1e12, 1e12))
+_ADAPT.update(_per_dof("delta_min", [-v for v in PAPER_DELTA_MAX],
+                       "projection lower bound on consequents", "N or N*m", -1e12, 1e12))
+
+_ROBUST = {
+    "kappa": Param(0.3, "robust gain scale: k_RC = kappa (g^2+1)/(2 g^2) U/Edot", "1", 0.0, 100.0),
+}
+_ROBUST.update(_per_dof("hinf_gamma", (1.0, 1.0, 1.0), "H-infinity attenuation level g_i",
+                        "1", 1e-3, 1e3))
+
+_MCF = {
+    "ki_factor": Param(0.1, "fuzzy integral stage gain Ki = ki_factor Kp wn", "1", 0.0, 100.0),
+}
+_PID = {
+    "ki_factor": Param(0.1, "integral gain Ki = ki_factor Kp wn (Fossen: wn/10)", "1", 0.0, 100.0),
+}
+
+#: name -> {parameter -> Param}; every gain and bound a ROS node should declare.
+PARAMETERS: Dict[str, Dict[str, Param]] = {
+    "fuzzy": dict(_COMMON),
+    "mcf": {**_COMMON, **_MCF},
+    "afc": {**_COMMON, **_ADAPT},
+    "rafc": {**_COMMON, **_ADAPT, **_ROBUST},
+    "pid": {**_COMMON, **_PID},
+}
+#: Vector shorthands accepted by make_controller: name=(surge, sway, yaw).
+_VECTOR_KEYS = ("wn", "zeta", "delta_max", "delta_min", "hinf_gamma")
+
+
+def parameter_table(name):
+    """The parameter table of controller ``name`` (copy)."""
+    if name not in PARAMETERS:
+        raise ValueError(f"unknown controller {name!r}; expected one of {', '.join(CONTROLLERS)}")
+    return dict(PARAMETERS[name])
+
+
+def _fmt(v):
+    return repr(v) if not isinstance(v, float) else f"{v:g}"
+
+
+def _resolve_params(name, params):
+    table = PARAMETERS[name]
+    out = {k: p.default for k, p in table.items()}
+    for key, value in params.items():
+        if key in _VECTOR_KEYS and f"{key}_surge" in table:
+            vals = np.asarray(value, dtype=float).reshape(-1) if _is_numeric(value) else None
+            if vals is None or vals.size != 3:
+                raise ValueError(f"{name}: parameter {key!r} = {value!r} must be 3 numbers "
+                                 f"(surge, sway, yaw)")
+            for dof, v in zip(DOFS, vals):
+                out[f"{key}_{dof}"] = float(v)
+            continue
+        if key not in table:
+            raise ValueError(f"{name}: unknown parameter {key!r}; valid: {', '.join(table)}")
+        if not _is_numeric(value) or np.ndim(value) != 0:
+            raise ValueError(f"{name}: parameter {key!r} = {value!r} is not a number")
+        out[key] = float(value)
+    for key, v in out.items():
+        p = table[key]
+        if not math.isfinite(v):
+            raise ValueError(f"{name}: parameter {key!r} = {_fmt(v)} is not finite")
+        if v < p.min or v > p.max:
+            what = "negative" if (v < 0 <= p.min) else "out of range"
+            raise ValueError(f"{name}: parameter {key!r} = {_fmt(v)} is {what} "
+                             f"(allowed [{_fmt(p.min)}, {_fmt(p.max)}])")
+    for dof in DOFS:
+        lo, hi = out.get(f"delta_min_{dof}"), out.get(f"delta_max_{dof}")
+        if lo is not None and lo >= hi:
+            raise ValueError(f"{name}: delta_min_{dof} = {_fmt(lo)} must be < delta_max_{dof} "
+                             f"= {_fmt(hi)}")
+    return out
+
+
+def _is_numeric(value):
+    try:
+        np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return not isinstance(value, (str, bytes, bool, np.bool_))
+
+
+def _vec(params, prefix):
+    return np.array([params[f"{prefix}_{dof}"] for dof in DOFS])
+
+
+def _matrix(name, label, value):
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: {label} is not numeric") from None
+    if a.shape != (3, 3):
+        raise ValueError(f"{name}: {label} must be 3x3, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: {label} contains NaN or Inf")
+    return a
+
+
+def _limits(name, tau_max, tau_min):
+    try:
+        tmax = np.asarray(tau_max, dtype=float).reshape(-1)
+        tmin = -tmax if tau_min is None else np.asarray(tau_min, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: tau_max/tau_min are not numeric") from None
+    if tmax.size == 1:
+        tmax = np.repeat(tmax, 3)
+    if tmin.size == 1:
+        tmin = np.repeat(tmin, 3)
+    if tmax.size != 3 or tmin.size != 3:
+        raise ValueError(f"{name}: tau_max and tau_min must have 3 entries")
+    for i, dof in enumerate(DOFS):
+        if not (math.isfinite(tmax[i]) and math.isfinite(tmin[i])):
+            raise ValueError(f"{name}: tau limit of {dof} is not finite "
+                             f"(tau_min={_fmt(tmin[i])}, tau_max={_fmt(tmax[i])})")
+        if tmax[i] <= 0.0:
+            raise ValueError(f"{name}: tau_max_{dof} = {_fmt(tmax[i])} must be > 0")
+        if tmin[i] >= tmax[i]:
+            raise ValueError(f"{name}: tau_min_{dof} = {_fmt(tmin[i])} must be < tau_max_{dof} "
+                             f"= {_fmt(tmax[i])}")
+    return tmax, tmin
+
+
+# --------------------------------------------------------------------------- base
+class _Controller:
+    """Shared machinery: gains, normalisation, input handling, saturation."""
+
+    name = "base"
+    uses_fuzzy = True
+
+    def __init__(self, M, D, tau_max, tau_min, dt, batch, params):
+        self.M = _matrix(self.name, "M", M)
+        self.D = _matrix(self.name, "D", D)
+        self.m = np.diag(self.M).copy()
+        self.d = np.diag(self.D).copy()
+        if np.any(self.m <= 0):
+            raise ValueError(f"{self.name}: M diagonal must be > 0, got {self.m.tolist()}")
+        self.tau_max, self.tau_min = _limits(self.name, tau_max, tau_min)
+        if not (isinstance(dt, (int, float, np.integer, np.floating)) and not isinstance(dt, bool)
+                and math.isfinite(dt) and dt > 0):
+            raise ValueError(f"{self.name}: dt = {dt!r} must be a finite number > 0")
+        if isinstance(batch, (bool, np.bool_)) or int(batch) != batch or batch < 1:
+            raise ValueError(f"{self.name}: batch = {batch!r} must be an integer >= 1")
+        self.dt = float(dt)
+        self.batch = int(batch)
+        self.params = params
+        self.wn = _vec(params, "wn")
+        self.zeta = _vec(params, "zeta")
+        self.Kp = self.m * self.wn ** 2
+        self.Kd = 2.0 * self.zeta * self.wn * self.m - self.d
+        for i, dof in enumerate(DOFS):
+            if self.Kd[i] <= 0:
+                raise ValueError(f"{self.name}: Kd_{dof} = 2 zeta wn m - d = {self.Kd[i]:g} <= 0; "
+                                 f"raise zeta_{dof} or wn_{dof}")
+        self.U = self.tau_max.copy()
+        self.E = self.U / self.Kp
+        self.Edot = self.U / self.Kd
+        self.lam = self.Edot / self.E
+        self.o = fuzzy.consequent_table()
+        self.theta0 = -self.U[:, None] * self.o[None, :]          # (3, 25)
+        self.last_xi = None
+        self.reset()
+
+    # -- to be specialised
+    def reset(self):
+        """Return to the initial state (theta(0), zero integrators)."""
+
+    def _compute(self, eta, nu, eta_d, eta_d_dot):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    # -- public
+    def _batch(self, x, label, allow_flat=False):
+        a = np.asarray(x, dtype=float)
+        if a.shape == (3,):
+            if allow_flat:
+                return a
+            return a.reshape(1, 3) if self.batch == 1 else np.tile(a, (self.batch, 1))
+        if a.shape == (self.batch, 3):
+            return a
+        raise ValueError(f"{self.name}: {label} must have shape (3,) or ({self.batch}, 3), "
+                         f"got {a.shape}")
+
+    def update(self, eta, nu, eta_d, eta_d_dot):
+        """Force of this step from state (eta, nu) and reference (eta_d, eta_d_dot).
+
+        Inputs (3,) or (B, 3): eta (m, m, rad) and eta_d, eta_d_dot earth frame, nu body.
+        Returns a ControlOutput with (B, 3) arrays."""
+        eta = self._batch(eta, "eta")
+        nu = self._batch(nu, "nu")
+        eta_d = self._batch(eta_d, "eta_d", True)
+        eta_d_dot = self._batch(eta_d_dot, "eta_d_dot", True)
+        # a NaN must never reach the adaptive state: reject the step, change nothing
+        if not (np.isfinite(eta).all() and np.isfinite(nu).all() and np.isfinite(eta_d).all()
+                and np.isfinite(eta_d_dot).all()):
+            for label, a in (("eta", eta), ("nu", nu), ("eta_d", eta_d),
+                             ("eta_d_dot", eta_d_dot)):
+                if not np.isfinite(a).all():
+                    raise ValueError(f"{self.name}: {label} is not finite: "
+                                     f"{np.asarray(a).tolist()}")
+        return self._compute(eta, nu, eta_d, eta_d_dot)
+
+    def _normalised(self, eta, nu, eta_d, eta_d_dot):
+        de, e, e_dot = body_errors(eta, nu, eta_d, eta_d_dot)
+        return de, e, e_dot, e / self.E, e_dot / self.Edot
+
+    def _status(self, s=None, delta_rc=None, theta=None, proj=None):
+        B = self.batch
+        if theta is None:
+            if getattr(self, "_theta0_stats", None) is None:
+                th = self.theta0
+                self._theta0_stats = (th.min(axis=-1), th.max(axis=-1),
+                                      np.sqrt((th * th).sum(axis=-1)))
+            tmin, tmax, tnorm = (np.broadcast_to(v, (B, 3)).copy() for v in self._theta0_stats)
+        else:
+            tmin = theta.min(axis=-1)
+            tmax = theta.max(axis=-1)
+            tnorm = np.sqrt(np.einsum("bir,bir->bi", theta, theta))
+        return {
+            "s": np.zeros((B, 3)) if s is None else s,
+            "delta_rc": np.zeros((B, 3)) if delta_rc is None else delta_rc,
+            "theta_min": tmin,
+            "theta_max": tmax,
+            "theta_norm": tnorm,
+            "projection_active": np.zeros((B, 3), bool) if proj is None else proj,
+        }
+
+    def __repr__(self):
+        return f"<{type(self).__name__} {self.name!r} batch={self.batch} dt={self.dt}>"
+
+
+class FuzzyController(_Controller):
+    """Fixed-consequent fuzzy PD (ref. [39]): tau = theta(0)^T xi."""
+
+    name = "fuzzy"
+
+    def _compute(self, eta, nu, eta_d, eta_d_dot):
+        _, e, e_dot, e_n, ed_n = self._normalised(eta, nu, eta_d, eta_d_dot)
+        xi = fuzzy.basis(e_n, ed_n)                       # (B, 3, 25)
+        self.last_xi = xi
+        tau_cmd = np.einsum("ir,bir->bi", self.theta0, xi)
+        tau, sat = saturate(tau_cmd, self.tau_min, self.tau_max)
+        s = e_dot + self.lam * e
+        return ControlOutput(tau, tau_cmd, sat, self._status(s=s))
+
+
+class AFCController(_Controller):
+    """Wang's direct adaptive fuzzy controller with projection, anti-windup and leakage."""
+
+    name = "afc"
+    robust = False
+
+    def __init__(self, M, D, tau_max, tau_min, dt, batch, params):
+        self.delta_max = _vec(params, "delta_max")
+        self.delta_min = _vec(params, "delta_min")
+        super().__init__(M, D, tau_max, tau_min, dt, batch, params)
+        #: adaptation rate gamma_i (N/m for surge/sway, N*m/rad for yaw)
+        self.gamma = params["gamma_factor"] * self.Kp * self.wn / self.lam
+        self.t_leak = params["t_leak_s"]
+        if 0.0 < self.t_leak < self.dt:
+            raise ValueError(f"{self.name}: parameter 't_leak_s' = {self.t_leak:g} must be 0 "
+                             f"(off) or >= dt = {self.dt:g}")
+        self.leak = 0.0 if self.t_leak <= 0 else self.dt / self.t_leak
+        if self.robust:
+            g2 = _vec(params, "hinf_gamma") ** 2
+            self.k_rc = params["kappa"] * (g2 + 1.0) / (2.0 * g2) * self.U / self.Edot
+        else:
+            self.k_rc = np.zeros(3)
+        self.n_blocked = np.zeros((self.batch, 3), dtype=np.int64)
+        self._lo = self.delta_min[:, None]
+        self._hi = self.delta_max[:, None]
+
+    def reset(self):
+        th0 = np.clip(self.theta0, self.delta_min[:, None], self.delta_max[:, None])
+        self.theta = np.broadcast_to(th0, (self.batch, 3, fuzzy.N_RULES)).copy()
+        self.n_blocked = np.zeros((self.batch, 3), dtype=np.int64)
+        self.last_xi = None
+
+    def _compute(self, eta, nu, eta_d, eta_d_dot):
+        _, e, e_dot, e_n, ed_n = self._normalised(eta, nu, eta_d, eta_d_dot)
+        xi = fuzzy.basis(e_n, ed_n)                       # (B, 3, 25)
+        self.last_xi = xi
+        s = e_dot + self.lam * e
+        tau_f = np.einsum("bir,bir->bi", self.theta, xi)
+        delta_rc = self.k_rc * s
+        tau_cmd = tau_f - delta_rc
+        tau, sat = saturate(tau_cmd, self.tau_min, self.tau_max)
+        proj = self._adapt(s, xi, tau_cmd)
+        status = self._status(s=s, delta_rc=delta_rc, theta=self.theta, proj=proj)
+        return ControlOutput(tau, tau_cmd, sat, status)
+
+    def _adapt(self, s, xi, tau_cmd):
+        """theta <- Proj(theta - Ts gamma s xi + (Ts/T_leak)(theta(0) - theta)).
+
+        The gradient step is dropped per DOF while the command is saturated in the direction
+        it would push (anti-windup); leakage always acts (it pulls toward theta(0), whose
+        output is within the limits). Returns projection_active (B, 3)."""
+        # The update changes tau by -Ts gamma s |xi|^2: it pushes tau up when s < 0.
+        blocked = ((tau_cmd >= self.tau_max) & (s < 0)) | ((tau_cmd <= self.tau_min) & (s > 0))
+        rate = (self.dt * self.gamma) * s                              # (B, 3)
+        if blocked.any():
+            self.n_blocked += blocked
+            rate[blocked] = 0.0
+        step = rate[..., None] * xi
+        if self.leak:
+            # theta + leak (theta0 - theta) - step
+            th = self.theta * (1.0 - self.leak)
+            th += self.leak * self.theta0
+            th -= step
+        else:
+            th = self.theta - step
+        lo, hi = self._lo, self._hi
+        over = th > hi
+        under = th < lo
+        proj = (over | under).any(axis=-1)
+        if proj.any():
+            np.minimum(th, hi, out=th)
+            np.maximum(th, lo, out=th)
+        self.theta = th
+        return proj
+
+
+class RAFCController(AFCController):
+    """AFC plus the H-infinity robust compensator delta_RC = k_RC s (the proposed RAFC)."""
+
+    name = "rafc"
+    robust = True
+
+
+class MCFController(_Controller):
+    """Multi-cascade fuzzy controller (project's reading of ref. [34]).
+
+    Per DOF three SISO fuzzy stages, each with 5 triangular MFs and singleton consequents on
+    the same grid as the 2-D rule base (5 + 5 + 5 = 15 MFs per DOF):
+
+    1. position stage: ``v_cmd = -Edot F1(e / E)``;
+    2. velocity stage: ``tau_v = -U F2((e_dot - v_cmd) / Edot)``;
+    3. integral stage: ``I <- clip(I - Ts Ki E F3(e / E), -U, U)`` with conditional
+       integration (frozen while the command is saturated in the direction it would push);
+    ``tau_cmd = tau_v + I``. With the default (linear-grid) consequents stages 1-2 reduce to
+    the PD ``-(Kp e + Kd e_dot)`` near the origin, stage 3 to ``-Ki int e``.
+    """
+
+    name = "mcf"
+
+    def __init__(self, M, D, tau_max, tau_min, dt, batch, params):
+        super().__init__(M, D, tau_max, tau_min, dt, batch, params)
+        self.Ki = params["ki_factor"] * self.Kp * self.wn
+        self.c_pos = fuzzy.CENTRES.copy()
+        self.c_vel = fuzzy.CENTRES.copy()
+        self.c_int = fuzzy.CENTRES.copy()
+
+    def reset(self):
+        self.integral = np.zeros((self.batch, 3))
+
+    def _compute(self, eta, nu, eta_d, eta_d_dot):
+        _, e, e_dot, e_n, ed_n = self._normalised(eta, nu, eta_d, eta_d_dot)
+        v_cmd = -self.Edot * (fuzzy.memberships(e_n) @ self.c_pos)
+        tau_v = -self.U * (fuzzy.memberships((e_dot - v_cmd) / self.Edot) @ self.c_vel)
+        tau_cmd = tau_v + self.integral
+        tau, sat = saturate(tau_cmd, self.tau_min, self.tau_max)
+        di = -self.dt * self.Ki * self.E * (fuzzy.memberships(e_n) @ self.c_int)
+        blocked = ((tau_cmd >= self.tau_max) & (di > 0)) | ((tau_cmd <= self.tau_min) & (di < 0))
+        self.integral = np.clip(self.integral + np.where(blocked, 0.0, di), -self.U, self.U)
+        s = e_dot + self.lam * e
+        return ControlOutput(tau, tau_cmd, sat, self._status(s=s))
+
+
+class PIDController(_Controller):
+    """Fossen's nonlinear MIMO PID with conditional-integration anti-windup.
+
+    ``tau = -Kp J^T e_t - Ki J^T z - Kd (nu - J^T eta_d_dot)``, ``z = int e_t dt``, where
+    ``e_t = eta - eta_d`` (earth frame, heading wrapped) and Kp, Ki, Kd are diagonal body-frame
+    gains. The integral is kept in the earth frame (so it does not rotate with the vessel);
+    an increment is dropped DOF-wise (in body axes) when the command is saturated in the
+    direction the increment would push.
+    """
+
+    name = "pid"
+    uses_fuzzy = False
+
+    def __init__(self, M, D, tau_max, tau_min, dt, batch, params):
+        super().__init__(M, D, tau_max, tau_min, dt, batch, params)
+        self.Ki = params["ki_factor"] * self.Kp * self.wn
+
+    def reset(self):
+        self.z = np.zeros((self.batch, 3))
+
+    def _compute(self, eta, nu, eta_d, eta_d_dot):
+        de, e, e_dot, _, _ = self._normalised(eta, nu, eta_d, eta_d_dot)
+        psi = eta[:, 2]
+        zb = _to_body(psi, self.z)
+        tau_cmd = -self.Kp * e - self.Ki * zb - self.Kd * e_dot
+        tau, sat = saturate(tau_cmd, self.tau_min, self.tau_max)
+        dzb = self.dt * e                                   # body components of dt * de
+        push = -self.Ki * dzb
+        blocked = ((tau_cmd >= self.tau_max) & (push > 0)) | ((tau_cmd <= self.tau_min) & (push < 0))
+        dzb = np.where(blocked, 0.0, dzb)
+        self.z = self.z + _to_earth(psi, dzb)
+        s = e_dot + self.lam * e
+        return ControlOutput(tau, tau_cmd, sat, self._status(s=s))
+
+
+_CLASSES = {
+    "fuzzy": FuzzyController,
+    "mcf": MCFController,
+    "afc": AFCController,
+    "rafc": RAFCController,
+    "pid": PIDController,
+}
+
+
+def make_controller(name, M, D, tau_max, tau_min=None, dt=0.1, batch=1, **params):
+    """Build controller ``name`` for nominal M, D and limits; ``params`` override defaults.
+
+    Per-DOF parameters are scalars named ``<prefix>_<surge|sway|yaw>``; the shorthand
+    ``<prefix>=(surge, sway, yaw)`` is accepted for wn, zeta, delta_max, delta_min and
+    hinf_gamma. Raises ValueError (one line naming the bad value) for an unknown controller or
+    parameter, a non-finite or out-of-range value, and bounds with min >= max.
+    """
+    if not isinstance(name, str) or name not in _CLASSES:
+        raise ValueError(f"unknown controller {name!r}; expected one of {', '.join(CONTROLLERS)}")
+    resolved = _resolve_params(name, params)
+    return _CLASSES[name](M, D, tau_max, tau_min, dt, batch, resolved)
+
+
+# --------------------------------------------------------------------------- H-infinity
+def hinf_bookkeeping(controller, s, xi, theta, K=None, theta_star=None):
+    """Evaluate both sides of the H-infinity inequality of spec section 4 on a logged run.
+
+    ``controller`` is the rafc controller that produced the log (its nominal m, dt, k_RC,
+    adaptation rates gamma and attenuation levels g are used). For one vessel over T + 1
+    logged steps k = 0 .. T: ``s`` (T+1, 3), ``xi`` (T+1, 3, 25) and ``theta`` (T+1, 3, 25)
+    are the filtered error, the basis and the consequents used at step k (theta *before* that
+    step's update, i.e. ``controller.theta`` read before ``update``; xi is
+    ``controller.last_xi`` after it). ``K`` is the damping of the target error dynamics
+    (default ``controller.Kd``: near the origin the initial fuzzy system is exactly
+    ``-Kd s``); ``theta_star`` the comparison ("ideal") consequents (default: the final
+    theta, which lies in the projection box).
+
+    The lumped approximation/disturbance error w (waves, wind, current, model error, frame
+    rotation, fuzzy approximation error) is reconstructed from the error dynamics
+    ``m s_dot = -theta_tilde^T xi - (K + k_RC) s + w``, theta_tilde = theta* - theta. With
+    ``V = 1/2 s^T M s + sum_i |theta_tilde_i|^2 / (2 gamma_i)`` the adaptive law cancels the
+    theta_tilde cross term (``V_dot = -(K + k_RC) s^2 + s w`` per DOF) and completing the
+    square gives, per DOF::
+
+        int (K + c k_RC) s^2 dt + V(T) <= V(0) + g^2 / (2 k_RC) int w^2 dt,  c = 1 - 1/(2 g^2)
+
+    (c = 1/2 for the default g = 1, and dropping V(T) >= 0 gives the form printed in the
+    spec). Integrals are left Riemann sums with the controller's dt. The energy balance
+    ``V(T) - V(0) = int (s w - (K + k_RC) s^2) dt`` (+ the exact O(dt^2) terms of the discrete
+    update) is also evaluated: its ``balance_residual`` is zero up to round-off when every
+    step used the plain adaptive law, and measures what projection, leakage and anti-windup
+    freezes did to the Lyapunov bookkeeping.
+
+    Returns per-DOF arrays ``lhs``, ``rhs``, ``V0``, ``VT``, ``w_rms``,
+    ``balance_residual`` (relative to ``int (K + k_RC) s^2 dt``), totals and ``holds``
+    (True when the inequality holds for every DOF).
+    """
+    dt = controller.dt
+    m = controller.m
+    k_rc = np.asarray(controller.k_rc, float)
+    gamma_theta = np.asarray(controller.gamma, float)
+    g = _vec(controller.params, "hinf_gamma")
+    if np.any(k_rc <= 0):
+        raise ValueError("hinf_bookkeeping: k_RC must be > 0 (not a rafc controller, or kappa = 0)")
+    if np.any(gamma_theta <= 0):
+        raise ValueError("hinf_bookkeeping: adaptation rate gamma must be > 0")
+    s = np.asarray(s, float)
+    xi = np.asarray(xi, float)
+    theta = np.asarray(theta, float)
+    K = controller.Kd if K is None else np.broadcast_to(np.asarray(K, float), (3,))
+    th_star = theta[-1] if theta_star is None else np.asarray(theta_star, float)
+    th_tilde = th_star[None] - theta                      # (T+1, 3, 25)
+    sk = s[:-1]
+    ds = np.diff(s, axis=0)
+    w = m * ds / dt + np.einsum("kir,kir->ki", th_tilde[:-1], xi[:-1]) + (K + k_rc) * sk
+    c = 1.0 - 1.0 / (2.0 * g ** 2)
+    V = 0.5 * m * s ** 2 + (th_tilde ** 2).sum(axis=-1) / (2.0 * gamma_theta)   # (T+1, 3)
+    V0, VT = V[0], V[-1]
+    lhs = ((K + c * k_rc) * sk ** 2).sum(axis=0) * dt + VT
+    rhs = V0 + g ** 2 / (2.0 * k_rc) * (w ** 2).sum(axis=0) * dt
+    dissip = ((K + k_rc) * sk ** 2).sum(axis=0) * dt
+    second = (0.5 * m * ds ** 2
+              + 0.5 * dt ** 2 * gamma_theta * sk ** 2 * (xi[:-1] ** 2).sum(axis=-1)).sum(axis=0)
+    balance = VT - V0 - ((sk * w).sum(axis=0) * dt - dissip + second)
+    return {"lhs": lhs, "rhs": rhs, "V0": V0, "VT": VT, "w_rms": np.sqrt((w ** 2).mean(axis=0)),
+            "balance_residual": balance / np.maximum(dissip, 1e-300),
+            "lhs_total": float(lhs.sum()), "rhs_total": float(rhs.sum()),
+            "holds": bool(np.all(lhs <= rhs))}

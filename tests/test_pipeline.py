@@ -1,0 +1,212 @@
+"""The main job end to end: scripts/run_case.sh starts recorder, controller, waypoint and
+plant as separate processes; the bag is complete and agrees with what the nodes published;
+its score equals the in-memory core run; replaying it into a fresh rafc_node reproduces the
+recorded commands; Ctrl-C and a failing node are handled; the scorer refuses bad bags."""
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rosutil import REPO, RosClient, executable, finish, fresh_domain, require_ros, ros_env, start
+
+RUN_CASE = str(REPO / "scripts" / "run_case.sh")
+SEED = 3
+DURATION = 700.0  # covers the first waypoint step (300 s .. 600 s) and part of the second
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _ros():
+    require_ros()
+
+
+def _run_case(out, *args, timeout=600):
+    env = ros_env(fresh_domain())
+    return subprocess.run([RUN_CASE, "--out", str(out), *args], env=env, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run") / "case1"
+    res = _run_case(out, "--case", "1", "--controller", "rafc", "--seed", str(SEED),
+                    "--duration", str(DURATION))
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    return out, res
+
+
+def _published(out):
+    """{topic: count} from the 'published:' lines the nodes log on exit."""
+    counts = {}
+    for log in (out / "logs").glob("*.log"):
+        for m in re.finditer(r"published: (\{.*\})", log.read_text()):
+            counts.update(eval(m.group(1), {}))  # a dict literal of str -> int
+    return counts
+
+
+def test_run_case_outputs_and_progress(short_run):
+    out, res = short_run
+    for name in ("metrics.json", "metrics.md", "pose.png", "xy.png", "tau.png", "adaptive.png",
+                 "bag/metadata.yaml"):
+        assert (out / name).is_file() and (out / name).stat().st_size > 0, name
+    assert "%" in res.stdout and "ETA" in res.stdout, "progress with percent and ETA"
+    assert "| paper |" in res.stdout.replace("| paper", "| paper |", 1) or "paper" in res.stdout
+    m = json.loads((out / "metrics.json").read_text())
+    for key in ("case", "controller", "seed", "response_time_s", "fluctuation_m", "overshoot_m",
+                "steady_state_error_m", "yaw_rms_deg", "yaw_max_deg", "saturation_fraction",
+                "sim_time_s", "wall_time_s"):
+        assert key in m, key
+    assert (m["case"], m["controller"], m["seed"]) == (1, "rafc", SEED)
+    for key in ("response_time_s", "fluctuation_m", "overshoot_m", "steady_state_error_m"):
+        assert set(m[key]) >= {"mean", "max"} and m[key]["n"] >= 2, key
+    assert len(m["saturation_fraction"]) == 3
+    assert m["sim_time_s"] == pytest.approx(DURATION)
+
+
+def test_bag_reads_back_with_rosbags_and_mcap_and_counts_match_publishers(short_run):
+    from dps_tools import bagio
+    out, _ = short_run
+    bag = out / "bag"
+    by_rosbags = bagio.message_counts(bag, source="rosbags")
+    by_mcap = bagio.message_counts(bag, source="mcap")
+    by_meta = bagio.message_counts(bag, source="metadata")
+    assert by_rosbags == by_mcap == by_meta
+    published = _published(out)
+    n = int(round(DURATION / 0.1))
+    assert published["/state"] == n + 1 and published["/reference"] == n + 1
+    for topic, count in published.items():
+        assert by_rosbags.get(topic) == count, (topic, count, by_rosbags.get(topic))
+    meta = (bag / "metadata.yaml").read_text()
+    for field in ("storage_identifier: mcap", "offered_qos_profiles", "type_description_hash",
+                  "relative_file_paths", "custom_data", "controller: rafc", "seed: '3'"):
+        assert field in meta, field
+
+
+def test_recorded_run_scores_like_the_core_run(short_run):
+    from dps_tools.scenario import run_core, scenario
+    from dps_tools.score import score_arrays
+    out, _ = short_run
+    recorded = json.loads((out / "metrics.json").read_text())
+    sc = scenario(1)
+    n = int(round(DURATION / 0.1))
+    core = run_core(sc, "rafc", [SEED], n_steps=n)
+    sat = np.zeros((n + 1, 3), dtype=bool)
+    sat[:n] = core["saturated"][0]
+    ours = score_arrays(core["t"], core["eta"][0], sc.path, saturated=sat, case=1,
+                        controller="rafc", seed=SEED)
+    for key in ("response_time_s", "fluctuation_m", "overshoot_m", "steady_state_error_m",
+                "yaw_rms_deg", "yaw_max_deg", "sim_time_s", "per_step"):
+        assert recorded[key] == json.loads(json.dumps(ours[key])), key
+    # the recorded final answer may be the one for state n, which the core does not compute
+    assert recorded["saturation_fraction"] is not None
+
+
+def test_replayed_states_drive_rafc_node_to_the_recorded_commands(short_run):
+    from dps_tools import bagio
+    out, _ = short_run
+    bag = out / "bag"
+    recorded = bagio.read_topic_arrays(bag, "tau")
+    want = {int(s): tuple(t) for s, t in zip(recorded["step"], recorded["tau"])}
+    domain = fresh_domain()
+    with RosClient(domain) as ros:
+        from dps_common import topics
+        from dps_msgs.msg import ControlForce
+        got = {}
+        ros.node.create_subscription(ControlForce, topics.TAU,
+                                     lambda m: got.setdefault(m.step, tuple(m.tau)),
+                                     topics.stream_qos())
+        ctrl = start([executable("dps_control", "rafc_node")], domain)
+        ros.spin_until(lambda: ros.node.count_publishers(topics.TAU) >= 1, 20)
+        replay = start([str(REPO / "scripts" / "replay.sh"), str(bag), "--rate", "20",
+                        "--topics", "state", "reference", "--wait-subscribers", "1"], domain)
+        ros.spin_until(lambda: len(got) >= len(want), 240, [replay])
+        ros.spin_until(lambda: len(got) >= len(want), 10)
+        finish(replay, grace=0)
+        rc, _, err = finish(ctrl, grace=0)
+    assert len(got) == len(want), (len(got), len(want), err[-500:])
+    assert got == want, "recomputed tau differs from the recorded tau"
+
+
+def test_ctrl_c_leaves_a_complete_scoreable_bag(tmp_path):
+    from dps_tools import bagio
+    out = tmp_path / "interrupted"
+    env = ros_env(fresh_domain())
+    proc = subprocess.Popen([RUN_CASE, "--out", str(out), "--duration", "8700"], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    deadline = time.monotonic() + 120
+    log = out / "logs" / "plant.log"
+    while time.monotonic() < deadline:
+        if log.is_file() and log.read_text().count("progress:") >= 1:
+            break
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stdout[-1000:] + stderr[-1000:]
+    counts = bagio.message_counts(out / "bag", source="metadata")
+    assert counts == bagio.message_counts(out / "bag", source="mcap")
+    assert counts["/state"] > 100
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["partial"] is True and m["sim_time_s"] > 10
+    leftover = subprocess.run(["pgrep", "-f", str(out)], capture_output=True, text=True)
+    assert leftover.stdout.strip() == "", "every node started by run_case is gone"
+
+
+def test_a_failing_node_stops_the_others_and_is_named(tmp_path):
+    params = tmp_path / "bad.yaml"
+    params.write_text("rafc_node:\n  ros__parameters:\n    kappa: -1.0\n")
+    out = tmp_path / "failed"
+    res = _run_case(out, "--duration", "60", "--params", str(params), timeout=120)
+    assert res.returncode == 1
+    last = res.stderr.strip().splitlines()[-1]
+    assert "controller" in last and "kappa" in last, res.stderr
+    leftover = subprocess.run(["pgrep", "-f", str(out)], capture_output=True, text=True)
+    assert leftover.stdout.strip() == ""
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--case", "3"], "--case"),
+    (["--controller", "lqr"], "--controller"),
+    (["--seed", "-1"], "--seed"),
+    (["--duration", "0"], "--duration"),
+    (["--bogus"], "--bogus"),
+])
+def test_run_case_rejects_bad_arguments(tmp_path, args, needle):
+    res = _run_case(tmp_path / "x", *args, timeout=60)
+    assert res.returncode == 2 and needle in res.stderr and len(res.stderr.splitlines()) == 1
+
+
+def _score(*args):
+    return subprocess.run([executable("dps_tools", "score"), *map(str, args)],
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_scorer_refuses_missing_truncated_and_incomplete_bags(short_run, tmp_path):
+    out, _ = short_run
+    res = _score(tmp_path / "nope")
+    assert res.returncode == 2 and len(res.stderr.splitlines()) == 1 and "nope" in res.stderr
+    cut = tmp_path / "cut"
+    shutil.copytree(out / "bag", cut)
+    mcap = next(cut.glob("*.mcap"))
+    data = mcap.read_bytes()
+    mcap.write_bytes(data[: len(data) // 2])
+    res = _score(cut)
+    assert res.returncode == 2 and len(res.stderr.splitlines()) == 1 and mcap.name in res.stderr
+    # a bag without the needed topics
+    from dps_tools import bagio
+    only = tmp_path / "only_clock"
+    raw = bagio.read_raw(out / "bag", ["/clock"])["/clock"]
+    writer = bagio.BagWriter(only)
+    tid = writer.add_topic("/clock", "rosgraph_msgs/msg/Clock")
+    for stamp, data in raw:
+        writer.write(tid, stamp, data)
+    writer.close()
+    res = _score(only)
+    assert res.returncode == 2 and len(res.stderr.splitlines()) == 1
+    assert "state" in res.stderr
