@@ -78,12 +78,12 @@ stop_all() {  # SIGINT every live child, then SIGKILL after a grace period
     local alive=0
     for p in "${pids[@]}"; do kill -0 "$p" 2>/dev/null && alive=1; done
     [ "$alive" = 0 ] && return 0
-    sleep 0.1
+    sleep 0.1 || true  # a Ctrl-C kills the sleep; set -e must not end the script
   done
   for p in "${pids[@]}"; do kill -KILL "$p" 2>/dev/null || true; done
 }
 last_error() {  # last meaningful line of a node log
-  grep -vE '^\s*$' "$out/logs/$1.log" | grep -E 'ERROR|Error|error|FAILED|Traceback|_node:' | tail -n 1 \
+  grep -vE '^\s*$|rosout' "$out/logs/$1.log" | grep -E 'ERROR|Error|error|FAILED|Traceback|_node:' | tail -n 1 \
     || tail -n 1 "$out/logs/$1.log"
 }
 score() {
@@ -93,6 +93,9 @@ score() {
 interrupted=0
 on_signal() { interrupted=1; }
 trap on_signal INT TERM
+# From here on every failure is checked by hand: a Ctrl-C kills whatever foreground command
+# runs (sleep, grep) and `set -e` would end the script before it has stopped the nodes.
+set +e
 
 # Nodes skip the generated message classes' per-field debug checks (python -O): the values
 # they set are numbers they computed; this makes the lockstep loop markedly faster.
@@ -104,7 +107,7 @@ start recorder dps_tools recorder_node "${ros[@]}" -p output:="$out/bag" \
 for _ in $(seq 1 300); do
   grep -q "recorder ready" "$out/logs/recorder.log" 2>/dev/null && break
   kill -0 "${pids[0]}" 2>/dev/null || { echo "run_case: recorder failed: $(last_error recorder)" >&2; exit 1; }
-  sleep 0.1
+  sleep 0.1 || true  # a Ctrl-C kills the sleep; set -e must not end the script
 done
 start controller dps_control "${controller}_node" "${ros[@]}" -p controller:="$controller"
 start waypoint dps_control waypoint_node "${ros[@]}" -p path:="case$case_no"
@@ -125,13 +128,24 @@ while :; do
   fi
   if ! kill -0 "$plant_pid" 2>/dev/null; then break; fi
   for i in 0 1 2; do
-    if ! kill -0 "${pids[$i]}" 2>/dev/null; then failed="${names[$i]}"; break 2; fi
+    if ! kill -0 "${pids[$i]}" 2>/dev/null; then
+      [ "$interrupted" = 1 ] && break 2   # it ended on the same Ctrl-C
+      failed="${names[$i]}"; break 2
+    fi
   done
-  sleep 0.2
+  sleep 0.2 || true  # a Ctrl-C kills the sleep; set -e must not end the script
 done
 
 if [ "$interrupted" = 1 ]; then
   echo "run_case: interrupted; stopping every node and closing the bag" >&2
+  # A Ctrl-C in the terminal reaches the nodes too: let them end on their own first, then
+  # signal whatever still runs (a `kill -INT` aimed at this script alone).
+  for _ in $(seq 1 50); do
+    alive=0
+    for p in "${pids[@]}"; do kill -0 "$p" 2>/dev/null && alive=1; done
+    [ "$alive" = 0 ] && break
+    sleep 0.1 || true  # a Ctrl-C kills the sleep; set -e must not end the script
+  done
   stop_all; wait 2>/dev/null || true
   wall=$(python -c "import time; print(round(time.time() - $t0, 3))")
   score "$wall" --partial || true
@@ -145,7 +159,7 @@ if [ -n "$failed" ]; then
   echo "run_case: node '$failed' failed: $msg (log: $out/logs/$failed.log)" >&2
   exit 1
 fi
-set +e; wait "$plant_pid"; plant_rc=$?; set -e
+wait "$plant_pid"; plant_rc=$?
 wall=$(python -c "import time; print(round(time.time() - $t0, 3))")
 stop_all; wait 2>/dev/null || true
 if [ "$plant_rc" != 0 ]; then

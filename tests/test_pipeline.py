@@ -123,7 +123,7 @@ def test_replayed_states_drive_rafc_node_to_the_recorded_commands(short_run):
                                      topics.stream_qos())
         ctrl = start([executable("dps_control", "rafc_node")], domain)
         ros.spin_until(lambda: ros.node.count_publishers(topics.TAU) >= 1, 20)
-        replay = start([str(REPO / "scripts" / "replay.sh"), str(bag), "--rate", "20",
+        replay = start([str(REPO / "scripts" / "replay.sh"), str(bag), "--rate", "50",
                         "--topics", "state", "reference", "--wait-subscribers", "1"], domain)
         ros.spin_until(lambda: len(got) >= len(want), 240, [replay])
         ros.spin_until(lambda: len(got) >= len(want), 10)

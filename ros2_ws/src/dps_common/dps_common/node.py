@@ -27,7 +27,16 @@ class CountingPublisher:
 def log_published(node, publishers):
     """Log 'published: {topic: count, ...}' for CountingPublishers (None entries skipped)."""
     counts = {pub.publisher.topic_name: pub.count for pub in publishers if pub is not None}
-    node.get_logger().info(f"published: {counts}")
+    say(node, f"published: {counts}")
+
+
+def say(node, text):
+    """Log an info line; after a Ctrl-C/SIGTERM shut the context down (rosout is gone) print
+    it to stderr instead, so the line is never lost or replaced by an rcl error."""
+    if node.context.ok():
+        node.get_logger().info(text)
+    else:
+        print(f"[INFO] [{node.get_name()}]: {text}", file=sys.stderr, flush=True)
 
 
 class RunFailed(RuntimeError):
@@ -47,7 +56,7 @@ def run(node_class, name, args=None, **kwargs):
     signal.signal(signal.SIGTERM, on_sigterm)
     rclpy.init(args=args if args is not None else sys.argv)
     node = None
-    code = 0
+    code, error = 0, None
     try:
         node = node_class(**kwargs)
         executor = SingleThreadedExecutor()
@@ -57,13 +66,16 @@ def run(node_class, name, args=None, **kwargs):
         if getattr(node, "failure", None):
             raise RunFailed(node.failure)
     except ParameterError as exc:
-        print(f"{name}: {exc}", file=sys.stderr)
-        code = 2
+        code, error = 2, str(exc)
     except RunFailed as exc:
-        print(f"{name}: {exc}", file=sys.stderr)
-        code = 1
+        code, error = 1, str(exc)
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 0
+    except Exception as exc:  # noqa: BLE001
+        if node is not None and not node.context.ok():
+            code = 0  # a callback raced the Ctrl-C/SIGTERM shutdown (publisher gone)
+        else:
+            code, error = 1, f"unexpected error: {type(exc).__name__}: {' '.join(str(exc).split())}"
     finally:
         # A second Ctrl-C/SIGTERM must not cut the cleanup (e.g. a bag being closed) short.
         signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -75,4 +87,7 @@ def run(node_class, name, args=None, **kwargs):
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+    if error is not None:
+        # last, so it is the line a supervisor (scripts/run_case.sh) shows
+        print(f"{name}: {error}", file=sys.stderr, flush=True)
     return code

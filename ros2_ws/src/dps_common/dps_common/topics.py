@@ -30,6 +30,12 @@ def stream_qos(depth=1000):
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
+def reader_qos(depth=10000):
+    """QoS of the suite's subscriptions: stream_qos with a deeper queue, so a subscriber that
+    falls behind a burst (a replay at high rate) buffers instead of dropping."""
+    return stream_qos(depth)
+
+
 def latched_qos():
     """Reliable, transient-local, depth 1 (path)."""
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,

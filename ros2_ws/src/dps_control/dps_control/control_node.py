@@ -90,8 +90,8 @@ class ControlNode(Node):
             self.create_publisher(ControllerStatus, topics.STATUS, qos))
         self.pub_wrench = CountingPublisher(
             self.create_publisher(WrenchStamped, topics.WRENCH, qos))
-        self.create_subscription(VesselState, topics.STATE, self.on_state, qos)
-        self.create_subscription(Reference, topics.REFERENCE, self.on_reference, qos)
+        self.create_subscription(VesselState, topics.STATE, self.on_state, topics.reader_qos())
+        self.create_subscription(Reference, topics.REFERENCE, self.on_reference, topics.reader_qos())
         self.tau_msg = ControlForce()
         self.status_msg = ControllerStatus()
         self.status_msg.controller = self.name

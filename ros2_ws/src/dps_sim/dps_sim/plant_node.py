@@ -187,7 +187,7 @@ class PlantNode(Node):
         self.pub_clock = (CountingPublisher(self.create_publisher(Clock, topics.CLOCK,
                                                                   topics.clock_qos()))
                           if self.p["publish_clock"] else None)
-        self.create_subscription(ControlForce, topics.TAU, self.on_tau, qos)
+        self.create_subscription(ControlForce, topics.TAU, self.on_tau, topics.reader_qos())
         self.state_msg = VesselState()
         self.state_msg.header.frame_id = self.p["earth_frame"]
         self.odom_msg = Odometry()

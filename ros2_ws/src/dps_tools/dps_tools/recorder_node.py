@@ -47,7 +47,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
 
-from dps_common.node import run
+from dps_common.node import run, say
 from dps_common.params import Param, ParameterError, declare_all
 from dps_common.topics import SUITE_TOPICS, message_class
 from dps_tools import bagio
@@ -285,7 +285,7 @@ class RecorderNode(Node):
             return
         counts = ", ".join(f"{t['topic_metadata']['name']}={t['message_count']}"
                            for t in meta["topics_with_message_count"])
-        self.get_logger().info(
+        say(self,
             f"recorder closed {self._writer.path}: {meta['message_count']} messages in "
             f"{len(meta['files'])} file(s), {meta['duration']['nanoseconds'] * 1e-9:.3f} s"
             f"{': ' + counts if counts else ''}")

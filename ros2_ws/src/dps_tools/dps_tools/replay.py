@@ -7,7 +7,8 @@ Messages are published as the recorded serialized bytes (no deserialization), in
 order, each due at (log_time - first) / rate after the start on the wall clock. Publishers use
 the message class of the recorded type (dps_common.topics.message_class); reliability and
 durability are the recorded offered QoS of the topic (SUITE_TOPICS QoS when none was
-recorded), the history depth that of SUITE_TOPICS (1000 for other topics).
+recorded), history KEEP_ALL: a subscriber that cannot keep up at a high --rate slows the
+replay down (DDS flow control) rather than losing messages.
 
 --clock        also publish rosgraph_msgs/Clock on /clock carrying the recorded log time of
                each message before it is published (the recorded /clock topic, if any, is then
@@ -92,7 +93,9 @@ def _publisher_qos(topic, recorded):
             durability = DurabilityPolicy.TRANSIENT_LOCAL
         elif first.durability == QosDurability.VOLATILE:
             durability = DurabilityPolicy.VOLATILE
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=reliability,
+    # KEEP_ALL: a reader that falls behind makes publish() wait (DDS flow control) instead
+    # of the writer discarding samples the reader has not acknowledged yet.
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=depth, reliability=reliability,
                       durability=durability)
 
 
