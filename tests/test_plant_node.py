@@ -47,7 +47,7 @@ class Echo:
 def _core_trajectory(n, tau_for_step, seed, **env):
     from dps_sim.environment import EnvironmentConfig
     from dps_sim.plant import Plant, PlantConfig
-    from dps_tools.scenario import observed_eta
+    from dps_common.marine import observed_eta
     plant = Plant(PlantConfig(environment=EnvironmentConfig(**env)), [seed])
     etas, nus = [observed_eta(plant.eta[0])], [plant.nu[0].copy()]
     for k in range(n):

@@ -18,13 +18,11 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 
 from dps_common import topics
+from dps_common.marine import NC_D, NC_M, NC_TAU_MAX
 from dps_common.node import CountingPublisher, log_published, run
 from dps_common.params import Param, ParameterError, declare_all
 from dps_control.controllers import CONTROLLERS, PARAMETERS, make_controller
 
-NC_M = (5.3122e6, 0.0, 0.0, 0.0, 8.2831e6, 0.0, 0.0, 0.0, 3.7454e9)
-NC_D = (5.0242e4, 0.0, 0.0, 0.0, 2.7229e5, -4.3933e6, 0.0, -4.3933e6, 4.1894e8)
-NC_TAU_MAX = (2.268e6, 2.272e6, 3.674e6)
 MAX_PENDING = 10000  # bound on buffered unpaired states/references
 
 
@@ -33,10 +31,10 @@ def common_table(controller):
         Param("controller", controller, "control law", choices=CONTROLLERS),
         Param("dt", 0.1, "controller sample time Ts (must equal the plant's dt)", "s",
               1e-4, 10.0),
-        Param("M", list(NC_M), "nominal inertia matrix M, row-major 3x3", "kg, kg*m, kg*m^2"),
-        Param("D", list(NC_D), "nominal damping matrix D, row-major 3x3", "N*s/m, N*s, N*m*s"),
-        Param("tau_max", list(NC_TAU_MAX), "thruster limits tau_max (X, Y, N)", "N, N, N*m"),
-        Param("tau_min", [-v for v in NC_TAU_MAX], "thruster limits tau_min (X, Y, N)",
+        Param("M", [float(v) for v in NC_M.ravel()], "nominal inertia matrix M, row-major 3x3", "kg, kg*m, kg*m^2"),
+        Param("D", [float(v) for v in NC_D.ravel()], "nominal damping matrix D, row-major 3x3", "N*s/m, N*s, N*m*s"),
+        Param("tau_max", [float(v) for v in NC_TAU_MAX], "thruster limits tau_max (X, Y, N)", "N, N, N*m"),
+        Param("tau_min", [-float(v) for v in NC_TAU_MAX], "thruster limits tau_min (X, Y, N)",
               "N, N, N*m"),
         Param("hold_time_s", 1.0, "after a bad state, hold the last command this long, then zero",
               "s", 0.0, 3600.0),

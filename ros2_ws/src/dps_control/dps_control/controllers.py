@@ -38,6 +38,8 @@ from typing import Dict, NamedTuple
 
 import numpy as np
 
+from dps_common.marine import rotation, wrap_angle  # noqa: F401 (part of this API)
+
 from . import fuzzy
 
 __all__ = [
@@ -54,27 +56,6 @@ PAPER_DELTA_MAX = (9.3435e6, 8.4121e6, 1.5025e7)
 
 
 # --------------------------------------------------------------------------- helpers
-def wrap_angle(a):
-    """Wrap angles to (-pi, pi]; angles already in that interval are returned unchanged."""
-    a = np.asarray(a, dtype=float)
-    w = np.mod(a + np.pi, 2.0 * np.pi) - np.pi
-    w = np.where(w == -np.pi, np.pi, w)
-    return np.where((a > -np.pi) & (a <= np.pi), a, w)
-
-
-def rotation(psi):
-    """J(psi) (..., 3, 3): body -> earth rotation about the z (down) axis (paper eq. 3)."""
-    psi = np.asarray(psi, dtype=float)
-    c, s = np.cos(psi), np.sin(psi)
-    J = np.zeros(psi.shape + (3, 3))
-    J[..., 0, 0] = c
-    J[..., 0, 1] = -s
-    J[..., 1, 0] = s
-    J[..., 1, 1] = c
-    J[..., 2, 2] = 1.0
-    return J
-
-
 def _to_body(psi, v, cs=None):
     """J(psi)^T v for v (B, 3) earth-frame vectors (``cs`` = (cos psi, sin psi) if known)."""
     c, s = (np.cos(psi), np.sin(psi)) if cs is None else cs

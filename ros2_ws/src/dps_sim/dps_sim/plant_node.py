@@ -31,7 +31,7 @@ from dps_common.node import CountingPublisher, log_published, run
 from dps_common.params import Param, ParameterError, declare_all
 from dps_sim.environment import EnvironmentConfig
 from dps_sim.plant import Plant, PlantConfig
-from dps_sim.vessel import NC_D, NC_M, NC_TAU_MAX, wrap_angle
+from dps_common.marine import NC_D, NC_M, NC_TAU_MAX, observed_eta
 
 # Units/descriptions/ranges of the environment settings (dps_sim.environment.EnvironmentConfig).
 ENVIRONMENT_DOC = {
@@ -144,13 +144,6 @@ def plant_config(values):
     except ValueError as exc:
         raise ParameterError(str(exc).splitlines()[0]) from None
     return config
-
-
-def observed_eta(eta):
-    """eta as published: heading wrapped to (-pi, pi]."""
-    out = np.array(eta, dtype=float)
-    out[..., 2] = wrap_angle(out[..., 2])
-    return out
 
 
 class PlantNode(Node):

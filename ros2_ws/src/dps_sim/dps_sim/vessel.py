@@ -11,43 +11,10 @@ __all__ = [
     "rotation", "wrap_angle", "saturate", "check_spd",
 ]
 
-#: Rigid-body plus added mass, kg, kg, kg*m^2 (spec section 2).
-NC_M = np.diag([5.3122e6, 8.2831e6, 3.7454e9])
-#: Linear damping, N*s/m, N*s/m, N*m*s/rad (spec section 2).
-NC_D = np.array([[5.0242e4, 0.0, 0.0],
-                 [0.0, 2.7229e5, -4.3933e6],
-                 [0.0, -4.3933e6, 4.1894e8]])
-#: Thrust limits per DOF |tau_i| <= NC_TAU_MAX_i, N, N, N*m (eq. 4, SI not kN).
-NC_TAU_MAX = np.array([2.268e6, 2.272e6, 3.674e6])
-#: Main dimensions, m, and displaced mass, kg.
-NC_L = 82.0
-NC_B = 18.0
-NC_T = 4.6
-NC_MASS = 4.5915e6
-
-for _a in (NC_M, NC_D, NC_TAU_MAX):
-    _a.setflags(write=False)
-
-
-def rotation(psi):
-    """J(psi): body -> earth rotation about the down axis, shape psi.shape + (3, 3)."""
-    psi = np.asarray(psi, dtype=float)
-    c, s = np.cos(psi), np.sin(psi)
-    J = np.zeros(psi.shape + (3, 3))
-    J[..., 0, 0] = c
-    J[..., 0, 1] = -s
-    J[..., 1, 0] = s
-    J[..., 1, 1] = c
-    J[..., 2, 2] = 1.0
-    return J
-
-
-def wrap_angle(a):
-    """Wrap angle(s) in rad to (-pi, pi]; a float for scalar input, else an array."""
-    a = np.asarray(a, dtype=float)
-    w = np.pi - np.mod(np.pi - a, 2.0 * np.pi)
-    w = np.where(w <= -np.pi, w + 2.0 * np.pi, w)
-    return float(w) if w.ndim == 0 else w
+# The vessel data, rotation and angle wrapping live in dps_common.marine (shared with the
+# controllers and the scorer); re-exported here as the plant's API.
+from dps_common.marine import (NC_B, NC_D, NC_L, NC_M, NC_MASS, NC_T,  # noqa: E402,F401
+                               NC_TAU_MAX, rotation, wrap_angle)
 
 
 def saturate(tau, tau_min, tau_max):

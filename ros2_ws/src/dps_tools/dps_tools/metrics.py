@@ -43,6 +43,8 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from dps_common.marine import wrap_angle
+
 __all__ = [
     "AXES",
     "METRIC_KEYS",
@@ -82,13 +84,6 @@ _LABELS = {
     "yaw_rms_deg": "Yaw error RMS (deg)",
     "yaw_max_deg": "Yaw error max (deg)",
 }
-
-
-def wrap_angle(a):
-    """Wrap angles (rad) to (-pi, pi]."""
-    a = np.asarray(a, dtype=float)
-    w = np.mod(a + np.pi, 2.0 * np.pi) - np.pi  # [-pi, pi)
-    return np.where(w == -np.pi, np.pi, w)
 
 
 # ----------------------------------------------------------------------------- validation

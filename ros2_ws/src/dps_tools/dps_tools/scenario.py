@@ -15,7 +15,7 @@ from dps_control.controllers import make_controller
 from dps_control.paths import ReferenceGenerator, case_duration, case_path
 from dps_sim.environment import EnvironmentConfig
 from dps_sim.plant import Plant, PlantConfig
-from dps_sim.vessel import NC_D, NC_M, NC_TAU_MAX, wrap_angle
+from dps_common.marine import NC_D, NC_M, NC_TAU_MAX, observed_eta
 
 CASES = ("case1", "case2")
 
@@ -47,13 +47,6 @@ def scenario(case, **changes):
     base = Scenario(name=key, path=case_path(key), duration_s=float(case_duration(key)),
                     uncertainty=0.2 if key == "case2" else 0.0)
     return replace(base, **changes)
-
-
-def observed_eta(eta):
-    """eta as plant_node publishes it: heading wrapped to (-pi, pi]."""
-    out = np.array(eta, dtype=float)
-    out[..., 2] = wrap_angle(out[..., 2])
-    return out
 
 
 def run_core(sc, controller="rafc", seeds=(0,), n_steps=None, controller_params=None):

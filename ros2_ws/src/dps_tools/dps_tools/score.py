@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from dps_sim.vessel import NC_TAU_MAX
+from dps_common.marine import NC_TAU_MAX
 from dps_tools import bagio
 from dps_tools.metrics import PAPER_TABLES, compute_metrics, markdown_table
 
