@@ -210,3 +210,44 @@ def test_scorer_refuses_missing_truncated_and_incomplete_bags(short_run, tmp_pat
     res = _score(only)
     assert res.returncode == 2 and len(res.stderr.splitlines()) == 1
     assert "state" in res.stderr
+
+
+def test_realtime_run_case_ends_and_scores(tmp_path):
+    out = tmp_path / "rt"
+    res = _run_case(out, "--realtime", "20", "--duration", "30", "--controller", "pid",
+                    timeout=180)
+    assert res.returncode == 0, res.stderr[-1500:]
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["controller"] == "pid" and m["sim_time_s"] == pytest.approx(30.0)
+    assert "mode: realtime" in (out / "bag" / "metadata.yaml").read_text()
+
+
+COMPARE = str(REPO / "scripts" / "compare.sh")
+
+
+def test_compare_core_and_ros_give_tables_beside_the_paper(tmp_path):
+    env = ros_env(fresh_domain())
+    tables = {}
+    for mode in ("core", "ros"):
+        out = tmp_path / mode
+        cmd = [COMPARE, "--case", "1", "--seeds", "1", "--duration", "700",
+               "--controllers", "fuzzy rafc", "--out", str(out)]
+        if mode == "core":
+            cmd.append("--core")
+        res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+        assert res.returncode == 0, res.stderr[-1500:]
+        for name in ("table.md", "table.json", "overlay.png"):
+            assert (out / name).is_file() and (out / name).stat().st_size > 0, name
+        tables[mode] = json.loads((out / "table.json").read_text())
+        md = (out / "table.md").read_text()
+        assert "0.31" in md and "0.22" in md, "the paper's Table 4 overshoots are shown"
+    assert (tmp_path / "ros" / "runs" / "rafc_seed0" / "bag" / "metadata.yaml").is_file()
+    # the recorded ROS runs and the in-memory runs give the same table (same seeds)
+    assert tables["core"]["controllers"].keys() == tables["ros"]["controllers"].keys() \
+        == {"fuzzy", "rafc"}
+    for c in tables["core"]["controllers"]:
+        core_c = tables["core"]["controllers"][c]["metrics"]
+        ros_c = tables["ros"]["controllers"][c]["metrics"]
+        for key in ("overshoot_m", "response_time_s", "steady_state_error_m"):
+            assert core_c[key]["mean"] is not None
+            assert core_c[key]["mean"] == ros_c[key]["mean"], (c, key)

@@ -49,7 +49,18 @@ def load_run(bag):
     _, first = np.unique(state["step"], return_index=True)
     run = {"t": state["t"][first], "step": state["step"][first], "eta": state["eta"][first],
            "nu": state["nu"][first]}
+    try:
+        ref = bagio.read_topic_arrays(bag, "reference")
+        _, rfirst = np.unique(ref["step"], return_index=True)
+        eta_d = np.full((len(first), 3), np.nan)
+        index = {int(k): i for i, k in enumerate(state["step"][first])}
+        for k, row in zip(ref["step"][rfirst], ref["eta_d"][rfirst]):
+            if int(k) in index:
+                eta_d[index[int(k)]] = row
+    except bagio.BagError:
+        eta_d = None
     run["path"] = path_table(data["path"][-1][1])
+    run["eta_d"] = eta_d  # reference-model output per state step (NaN where none), or None
     tau = bagio.arrays_from_messages(data["tau"])
     _, tfirst = np.unique(tau["step"], return_index=True)
     run["tau_t"] = tau["t"][tfirst]
@@ -137,8 +148,8 @@ def score_bag(bag, out_dir=None, case=None, controller=None, seed=None, wall_tim
 def write_plots(run, out):
     from dps_tools import plots
     t, eta, path = run["t"], run["eta"], run["path"]
-    plots.plot_pose(t, eta, None, path, out / "pose.png")
-    plots.plot_xy(eta, None, path, out / "xy.png")
+    plots.plot_pose(t, eta, run["eta_d"], path, out / "pose.png")
+    plots.plot_xy(eta, run["eta_d"], path, out / "xy.png")
     plots.plot_tau(run["tau_t"], run["tau"], NC_TAU_MAX, out / "tau.png")
     st = run["status"]
     if st is not None and len(st["t"]):
