@@ -34,9 +34,14 @@ def run_floor(n, domain):
     procs = [subprocess.Popen([sys.executable, str(REPO / "bench" / "pingpong.py"), role, str(n)],
                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
              for role in ("waypoint", "controller", "plant")]
-    out, err = procs[-1].communicate(timeout=3600)
-    for p in procs[:-1]:
-        p.wait(timeout=60)
+    try:
+        out, err = procs[-1].communicate(timeout=3600)
+        for p in procs[:-1]:
+            p.wait(timeout=60)
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
     m = re.search(r"PINGPONG_WALL ([0-9.]+)", out)
     if not m:
         raise RuntimeError(f"ping-pong failed: {err[-400:]}")
@@ -77,12 +82,14 @@ def main():
     ap.add_argument("--steps", type=int, default=5000)
     ap.add_argument("--repeat", type=int, default=2)
     args = ap.parse_args()
-    base = 60 + os.getpid() % 30
+    from dps_common.domain import claim_domain
+    claims = [claim_domain() for _ in range(3)]  # domains no other run on this machine uses
+    floor_d, suite_d, rec_d = (c.domain for c in claims)
     rows = {"floor": [], "suite": [], "suite+recorder": []}
     for r in range(args.repeat):
-        rows["floor"].append(run_floor(args.steps, base))
-        rows["suite"].append(run_suite(args.steps, base + 1))
-        rows["suite+recorder"].append(run_suite(args.steps, base + 2, record=True))
+        rows["floor"].append(run_floor(args.steps, floor_d))
+        rows["suite"].append(run_suite(args.steps, suite_d))
+        rows["suite+recorder"].append(run_suite(args.steps, rec_d, record=True))
     best = {k: min(v) for k, v in rows.items()}
     n = args.steps
     print(f"ROS loop, {n} lockstep steps (case 1, full seas), best of {args.repeat}:")

@@ -15,10 +15,10 @@ import rclpy
 from dps_msgs.msg import ControlForce, ControllerStatus, EnvironmentForce, Reference, VesselState
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
-from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 
 from dps_common import topics
+from dps_common.node import make_executor
 
 
 def main():
@@ -38,8 +38,8 @@ def main():
             msg.step = env.step = state["k"]
             topics.stamp_from_seconds(msg.header.stamp, state["k"] * 0.1)
             clock.clock = odom.header.stamp = env.header.stamp = msg.header.stamp
-            pub_clock.publish(clock)
             pub.publish(msg)
+            pub_clock.publish(clock)
             pub_odom.publish(odom)
             if state["k"]:
                 pub_env.publish(env)
@@ -55,7 +55,7 @@ def main():
 
         node.create_subscription(ControlForce, topics.TAU, on_tau, qos)
         while pub.get_subscription_count() < 2:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            time.sleep(0.05)  # discovery runs in the middleware threads
         state["t0"] = time.perf_counter()
         send()
     elif role == "waypoint":
@@ -89,7 +89,7 @@ def main():
 
         node.create_subscription(VesselState, topics.STATE, lambda m: pair("state", m), qos)
         node.create_subscription(Reference, topics.REFERENCE, lambda m: pair("ref", m), qos)
-    executor = SingleThreadedExecutor()
+    executor = make_executor()  # the same executor as the suite's nodes
     executor.add_node(node)
     while not state["done"]:
         executor.spin_once(timeout_sec=0.5)

@@ -1,4 +1,5 @@
 """Entry-point wrapper shared by every node: init, spin, clean exit, one-line errors."""
+import os
 import signal
 import sys
 
@@ -39,6 +40,21 @@ def say(node, text):
         print(f"[INFO] [{node.get_name()}]: {text}", file=sys.stderr, flush=True)
 
 
+def make_executor(context=None, kind=None):
+    """The executor the suite's nodes (and the benchmark floor) spin: rclpy's EventsExecutor
+    (a C++ event queue: far less per-callback overhead than rebuilding a wait set each
+    spin_once), or the SingleThreadedExecutor for kind="single" or DPS_EXECUTOR=single.
+    The recorder asks for "single": it drains its subscriptions with rclpy's take API."""
+    kind = kind or os.environ.get("DPS_EXECUTOR", "events")
+    if kind != "single":
+        try:
+            from rclpy.experimental import EventsExecutor
+            return EventsExecutor(context=context)
+        except ImportError:  # pragma: no cover - older rclpy
+            pass
+    return SingleThreadedExecutor(context=context)
+
+
 class RunFailed(RuntimeError):
     """A node ends the run with an error (message: one line, exit code 1)."""
 
@@ -59,7 +75,7 @@ def run(node_class, name, args=None, **kwargs):
     code, error = 0, None
     try:
         node = node_class(**kwargs)
-        executor = SingleThreadedExecutor()
+        executor = make_executor(kind=getattr(node, "executor_kind", None))
         executor.add_node(node)
         while rclpy.ok() and not getattr(node, "done", False):
             executor.spin_once(timeout_sec=0.5)

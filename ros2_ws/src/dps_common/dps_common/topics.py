@@ -1,6 +1,6 @@
 """Topic names (relative, so a namespace can hold several vessels) and QoS of the suite.
 
-Every suite topic is reliable and transient-local with a deep history, so an endpoint that
+Every suite topic is reliable and transient-local with a deep history (10,000), so an endpoint that
 matches late (discovery of a recorder or a controller can complete after the first steps)
 still gets every sample the lockstep handshake and the recording need; the path is latched
 (depth 1). /clock is volatile, as ROS tools expect.
@@ -22,18 +22,14 @@ EARTH_FRAME = "odom_ned"      # REP-156 draft: earth-fixed NED
 BODY_FRAME = "base_link_fsd"  # REP-156 draft: body forward-starboard-down
 
 
-def stream_qos(depth=1000):
+def stream_qos(depth=10000):
     """Reliable, transient-local stream (state, tau, reference, status, environment, odom,
-    tau_wrench)."""
+    tau_wrench). The deep history matters: a sample a late-matching reader misses at first
+    is repaired on the writer's next heartbeat (about 3 s with Fast DDS), so the writer must
+    still hold it then; at lockstep speed (about 1,000 steps/s) that takes thousands."""
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-
-def reader_qos(depth=10000):
-    """QoS of the suite's subscriptions: stream_qos with a deeper queue, so a subscriber that
-    falls behind a burst (a replay at high rate) buffers instead of dropping."""
-    return stream_qos(depth)
 
 
 def latched_qos():
@@ -44,8 +40,8 @@ def latched_qos():
 
 
 def clock_qos():
-    """/clock: reliable, volatile, keep-last 1000 (so a recorder misses no tick)."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+    """/clock: reliable, volatile, keep-last 10000 (so a recorder misses no tick)."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 

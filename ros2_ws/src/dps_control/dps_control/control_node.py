@@ -88,8 +88,8 @@ class ControlNode(Node):
             self.create_publisher(ControllerStatus, topics.STATUS, qos))
         self.pub_wrench = CountingPublisher(
             self.create_publisher(WrenchStamped, topics.WRENCH, qos))
-        self.create_subscription(VesselState, topics.STATE, self.on_state, topics.reader_qos())
-        self.create_subscription(Reference, topics.REFERENCE, self.on_reference, topics.reader_qos())
+        self.create_subscription(VesselState, topics.STATE, self.on_state, topics.stream_qos())
+        self.create_subscription(Reference, topics.REFERENCE, self.on_reference, topics.stream_qos())
         self.tau_msg = ControlForce()
         self.status_msg = ControllerStatus()
         self.status_msg.controller = self.name
@@ -130,8 +130,9 @@ class ControlNode(Node):
             out = self.controller.update(eta, nu, eta_d, eta_d_dot)
             tau, tau_cmd, sat = out.tau[0], out.tau_cmd[0], out.saturated[0]
             self.last_valid = (t, tau, tau_cmd, sat)
-            self.publish_status(state, out.status)
+            status = out.status
         else:
+            status = None
             self.rejected_states += 1
             self.get_logger().warn(
                 f"rejected state/reference of step {state.step} holding NaN/Inf "
@@ -155,6 +156,8 @@ class ControlNode(Node):
         w.wrench.force.x, w.wrench.force.y = float(tau[0]), float(tau[1])
         w.wrench.torque.z = float(tau[2])
         self.pub_wrench.publish(w)
+        if status is not None:  # after tau: the plant waits for tau, not for the status
+            self.publish_status(state, status)
 
     def publish_status(self, state, status):
         s = self.status_msg

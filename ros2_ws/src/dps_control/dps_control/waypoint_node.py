@@ -69,7 +69,7 @@ class WaypointNode(Node):
             self.create_publisher(Reference, topics.REFERENCE, topics.stream_qos()))
         self.pub_path = CountingPublisher(
             self.create_publisher(Path, topics.PATH, topics.latched_qos()))
-        self.create_subscription(VesselState, topics.STATE, self.on_state, topics.reader_qos())
+        self.create_subscription(VesselState, topics.STATE, self.on_state, topics.stream_qos())
         self.publish_path(table)
         self.msg = Reference()
         self.msg.header.frame_id = self.p["earth_frame"]

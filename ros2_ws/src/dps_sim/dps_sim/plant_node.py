@@ -98,6 +98,8 @@ PLANT_TABLE = (
           "s", 0.01, 3600.0),
     Param("wait_for_subscribers", 0, "publish step 0 only once `state` has this many subscribers",
           "", 0, 100),
+    Param("start_delay_s", 0.5, "then wait this long, so every endpoint of the others has matched "
+          "both ways before the first step (wall time)", "s", 0.0, 60.0),
     Param("tau_timeout_s", 1.0, "realtime watchdog: max age of tau in simulated time", "s",
           0.0, 3600.0),
     Param("publish_clock", True, "publish /clock with the simulation time"),
@@ -160,6 +162,7 @@ class PlantNode(Node):
         self.done = False
         self.failure = None
         self.started = False
+        self.subscribers_seen = None  # wall time the subscriber count was reached
         self.rejected = {"nonfinite": 0, "wrong_step": 0}
         self.tau_valid = np.zeros(3)
         self.tau_step = None  # step answered by tau_valid (None: none yet)
@@ -180,7 +183,7 @@ class PlantNode(Node):
         self.pub_clock = (CountingPublisher(self.create_publisher(Clock, topics.CLOCK,
                                                                   topics.clock_qos()))
                           if self.p["publish_clock"] else None)
-        self.create_subscription(ControlForce, topics.TAU, self.on_tau, topics.reader_qos())
+        self.create_subscription(ControlForce, topics.TAU, self.on_tau, topics.stream_qos())
         self.state_msg = VesselState()
         self.state_msg.header.frame_id = self.p["earth_frame"]
         self.odom_msg = Odometry()
@@ -197,6 +200,7 @@ class PlantNode(Node):
 
     # -- publishing ---------------------------------------------------------------------
     def publish_state(self):
+        """state first (the controller waits for it), then /clock and the odom mirror."""
         k = self.plant.k
         t = k * self.dt
         eta = observed_eta(self.plant.eta[0])
@@ -207,10 +211,10 @@ class PlantNode(Node):
         m.eta = eta.tolist()
         m.nu = nu.tolist()
         m.tau = (self.plant.last_tau[0].tolist() if k > 0 else [0.0, 0.0, 0.0])
+        self.pub_state.publish(m)
         if self.pub_clock is not None:
             self.clock_msg.clock = m.header.stamp
             self.pub_clock.publish(self.clock_msg)
-        self.pub_state.publish(m)
         o = self.odom_msg
         o.header.stamp = m.header.stamp
         o.pose.pose.position.x, o.pose.pose.position.y = float(eta[0]), float(eta[1])
@@ -233,8 +237,8 @@ class PlantNode(Node):
 
     def advance(self, tau):
         self.plant.step(tau)
-        self.publish_environment()
         self.publish_state()
+        self.publish_environment()
         self.last_progress = time.monotonic()
         if self.progress_every and self.plant.k % self.progress_every == 0:
             self.log_progress()
@@ -266,7 +270,11 @@ class PlantNode(Node):
             return
         now = time.monotonic()
         if not self.started:
-            if self.count_subscribers(topics.STATE) >= self.p["wait_for_subscribers"]:
+            if self.subscribers_seen is None:
+                if self.count_subscribers(topics.STATE) < self.p["wait_for_subscribers"]:
+                    return
+                self.subscribers_seen = now
+            if now - self.subscribers_seen >= self.p["start_delay_s"]:
                 self.started = True
                 self.last_progress = self.wall_start = now
                 self.publish_state()

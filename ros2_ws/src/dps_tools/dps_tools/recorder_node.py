@@ -101,6 +101,8 @@ def suite_key(name):
 
 
 class RecorderNode(Node):
+    executor_kind = "single"  # its callbacks drain subscriptions with take_message
+
     def __init__(self):
         super().__init__(NAME)
         self.done = False
