@@ -8,13 +8,14 @@ usage: python bench/bench_loop.py [--steps N] [--repeat R]
 """
 import argparse
 import json
-import os
 import re
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from dps_common.domain import claim_domain, ros_env
 
 REPO = Path(__file__).resolve().parents[1]
 INSTALL = REPO / "ros2_ws" / "install"
@@ -24,13 +25,8 @@ def exe(pkg, name):
     return str(INSTALL / pkg / "lib" / pkg / name)
 
 
-def env_for(domain):
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    return env
-
-
 def run_floor(n, domain):
-    env = env_for(domain)
+    env = ros_env(domain)
     procs = [subprocess.Popen([sys.executable, str(REPO / "bench" / "pingpong.py"), role, str(n)],
                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
              for role in ("waypoint", "controller", "plant")]
@@ -49,7 +45,7 @@ def run_floor(n, domain):
 
 
 def run_suite(n, domain, record=False):
-    env = env_for(domain)
+    env = ros_env(domain)
     procs, tmp = [], None
     if record:
         tmp = tempfile.mkdtemp(prefix="dps-bench-")
@@ -82,7 +78,6 @@ def main():
     ap.add_argument("--steps", type=int, default=5000)
     ap.add_argument("--repeat", type=int, default=2)
     args = ap.parse_args()
-    from dps_common.domain import claim_domain
     claims = [claim_domain() for _ in range(3)]  # domains no other run on this machine uses
     floor_d, suite_d, rec_d = (c.domain for c in claims)
     rows = {"floor": [], "suite": [], "suite+recorder": []}

@@ -16,7 +16,6 @@ failed (flood loss is reported, not failed).
 """
 import argparse
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -24,6 +23,8 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+
+from dps_common.domain import claimed_domains, ros_env
 
 REPO = Path(__file__).resolve().parents[1]
 RECORDER = REPO / "ros2_ws" / "install" / "dps_tools" / "lib" / "dps_tools" / "recorder_node"
@@ -69,23 +70,6 @@ print("RESULT " + json.dumps({"published": n * len(pubs), "elapsed": elapsed}), 
 node.destroy_node()
 rclpy.shutdown()
 """
-
-
-def ros_env(domain):
-    env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(domain)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env["PYTHONUNBUFFERED"] = "1"
-    return env
-
-
-def domains():
-    session = int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
-    d = 1 + (os.getpid() * 11) % 100
-    while True:
-        d = d % 100 + 1
-        if d != session:
-            yield d
 
 
 def wait_line(proc, text, timeout, sink):
@@ -150,7 +134,7 @@ def main(argv=None):
     if not RECORDER.exists():
         raise SystemExit(f"bench_recorder: {RECORDER} not installed (run scripts/setup.sh)")
     results = []
-    pick = domains()
+    pick = claimed_domains()
     with tempfile.TemporaryDirectory(prefix="bench_recorder_") as workdir:
         for factor in [float(x) for x in args.rates.split(",") if x.strip()]:
             hz = 10.0 * factor

@@ -37,13 +37,7 @@ def fresh_domain():
     return _claim.domain
 
 
-def ros_env(domain):
-    """Environment for a child process: loopback-only DDS on the given domain."""
-    env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(domain)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env["PYTHONUNBUFFERED"] = "1"
-    return env
+from dps_common.domain import ros_env  # noqa: E402,F401 (loopback-only, own domain)
 
 
 def executable(pkg, exe):

@@ -40,3 +40,19 @@ def claim_domain(exclude=(), rng=None):
             continue
         return DomainClaim(domain, handle)
     raise RuntimeError(f"no free ROS_DOMAIN_ID in 1..100 (locks in {LOCK_DIR})")
+
+
+def ros_env(domain, base=None):
+    """Environment for a child process: loopback-only DDS on `domain`, unbuffered output."""
+    env = dict(os.environ if base is None else base)
+    env["ROS_DOMAIN_ID"] = str(domain)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def claimed_domains():
+    """Endless claims of fresh domains (each kept until the process ends), for benchmarks."""
+    session = int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
+    while True:
+        yield claim_domain(exclude=(session,)).domain
