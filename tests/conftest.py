@@ -5,7 +5,6 @@ with or without a colcon build. Node tests (marked ``ros``) need the built works
 are skipped with a reason when rclpy or dps_msgs cannot be imported, and scripts/test.sh
 fails if the build is missing, so CI never silently skips them.
 """
-import os
 import sys
 from pathlib import Path
 

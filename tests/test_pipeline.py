@@ -2,6 +2,7 @@
 plant as separate processes; the bag is complete and agrees with what the nodes published;
 its score equals the in-memory core run; replaying it into a fresh rafc_node reproduces the
 recorded commands; Ctrl-C and a failing node are handled; the scorer refuses bad bags."""
+import ast
 import json
 import os
 import re
@@ -9,7 +10,6 @@ import shutil
 import signal
 import subprocess
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -46,7 +46,7 @@ def _published(out):
     counts = {}
     for log in (out / "logs").glob("*.log"):
         for m in re.finditer(r"published: (\{.*\})", log.read_text()):
-            counts.update(eval(m.group(1), {}))  # a dict literal of str -> int
+            counts.update(ast.literal_eval(m.group(1)))
     return counts
 
 
@@ -56,7 +56,7 @@ def test_run_case_outputs_and_progress(short_run):
                  "bag/metadata.yaml"):
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
     assert "%" in res.stdout and "ETA" in res.stdout, "progress with percent and ETA"
-    assert "| paper |" in res.stdout.replace("| paper", "| paper |", 1) or "paper" in res.stdout
+    assert "| paper |" in res.stdout, "metrics printed beside the paper's column"
     m = json.loads((out / "metrics.json").read_text())
     for key in ("case", "controller", "seed", "response_time_s", "fluctuation_m", "overshoot_m",
                 "steady_state_error_m", "yaw_rms_deg", "yaw_max_deg", "saturation_fraction",

@@ -10,7 +10,6 @@ depend on message arrival order. Every step is answered exactly once. A state ho
 NaN/Inf is rejected and logged: the last valid command is held for at most `hold_time_s`
 (simulated time), then zero is commanded; the adaptive laws do not run on it.
 """
-import math
 
 import numpy as np
 from dps_msgs.msg import ControlForce, ControllerStatus, Reference, VesselState
@@ -88,8 +87,8 @@ class ControlNode(Node):
             self.create_publisher(ControllerStatus, topics.STATUS, qos))
         self.pub_wrench = CountingPublisher(
             self.create_publisher(WrenchStamped, topics.WRENCH, qos))
-        self.create_subscription(VesselState, topics.STATE, self.on_state, topics.stream_qos())
-        self.create_subscription(Reference, topics.REFERENCE, self.on_reference, topics.stream_qos())
+        self.create_subscription(VesselState, topics.STATE, self.on_state, qos)
+        self.create_subscription(Reference, topics.REFERENCE, self.on_reference, qos)
         self.tau_msg = ControlForce()
         self.status_msg = ControllerStatus()
         self.status_msg.controller = self.name

@@ -12,6 +12,10 @@ Modes:
 - realtime: wall-clock paced at `rate` x real time, zero-order hold of the latest tau; a tau
   older than `tau_timeout_s` of simulation time is replaced by zero (warned once per episode).
 
+Start: step 0 is published once `state` has `wait_for_subscribers` subscribers and a further
+`start_delay_s` has passed (every topic is transient-local, so a node that joins later still
+gets the history).
+
 A ControlForce holding NaN/Inf is rejected, counted and logged, and the step goes on with the
 previous valid tau. One answering another step is rejected and counted (lockstep keeps
 waiting for the right one; realtime keeps the previous tau).
@@ -179,11 +183,11 @@ class PlantNode(Node):
         self.pub_env = CountingPublisher(
             self.create_publisher(EnvironmentForce, topics.ENVIRONMENT, qos))
         self.pub_odom = CountingPublisher(
-            self.create_publisher(Odometry, topics.ODOM, topics.stream_qos()))
+            self.create_publisher(Odometry, topics.ODOM, qos))
         self.pub_clock = (CountingPublisher(self.create_publisher(Clock, topics.CLOCK,
                                                                   topics.clock_qos()))
                           if self.p["publish_clock"] else None)
-        self.create_subscription(ControlForce, topics.TAU, self.on_tau, topics.stream_qos())
+        self.create_subscription(ControlForce, topics.TAU, self.on_tau, qos)
         self.state_msg = VesselState()
         self.state_msg.header.frame_id = self.p["earth_frame"]
         self.odom_msg = Odometry()
