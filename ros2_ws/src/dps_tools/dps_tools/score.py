@@ -23,6 +23,7 @@ from dps_tools import bagio
 from dps_tools.metrics import PAPER_TABLES, compute_metrics, markdown_table
 
 REQUIRED = ("state", "tau", "path")
+OPTIONAL = ("reference", "controller/status")  # figures only
 
 
 def path_table(path_msg):
@@ -41,7 +42,11 @@ def path_table(path_msg):
 def load_run(bag):
     """Arrays of a recorded run: t, eta, nu (states, in step order, duplicates dropped),
     path table, tau/saturated per state step, status columns, run info."""
-    data = {name.lstrip("/"): msgs for name, msgs in bagio.read_bag(bag, list(REQUIRED)).items()}
+    summary = bagio.bag_summary(bag)
+    present = {t.lstrip("/") for t in summary["topics"]}
+    wanted = list(REQUIRED) + [t for t in OPTIONAL if t in present]
+    # one pass over the bag for every topic scored or plotted
+    data = {name.lstrip("/"): msgs for name, msgs in bagio.read_bag(bag, wanted).items()}
     missing = [t for t in REQUIRED if not data.get(t)]
     if missing:
         raise bagio.BagError(f"bag {bag}: no messages on {', '.join(missing)}")
@@ -49,16 +54,15 @@ def load_run(bag):
     _, first = np.unique(state["step"], return_index=True)
     run = {"t": state["t"][first], "step": state["step"][first], "eta": state["eta"][first],
            "nu": state["nu"][first]}
-    try:
-        ref = bagio.read_topic_arrays(bag, "reference")
+    eta_d = None
+    if data.get("reference"):
+        ref = bagio.arrays_from_messages(data["reference"])
         _, rfirst = np.unique(ref["step"], return_index=True)
         eta_d = np.full((len(first), 3), np.nan)
         index = {int(k): i for i, k in enumerate(state["step"][first])}
         for k, row in zip(ref["step"][rfirst], ref["eta_d"][rfirst]):
             if int(k) in index:
                 eta_d[index[int(k)]] = row
-    except bagio.BagError:
-        eta_d = None
     run["path"] = path_table(data["path"][-1][1])
     run["eta_d"] = eta_d  # reference-model output per state step (NaN where none), or None
     tau = bagio.arrays_from_messages(data["tau"])
@@ -67,13 +71,11 @@ def load_run(bag):
     run["tau"] = tau["tau"][tfirst]
     run["saturated"] = tau["saturated"][tfirst]
     run["info"] = _custom_data(bag)
-    run["log_span_s"] = _log_span_s(data)
-    try:
-        status = bagio.read_topic_arrays(bag, "controller/status")
-        run["status"] = status
-        run["info"].setdefault("controller", str(status["controller"][-1]))
-    except bagio.BagError:
-        run["status"] = None
+    run["log_span_s"] = summary["duration_s"]  # receive-time span of the recording
+    run["status"] = None
+    if data.get("controller/status"):
+        run["status"] = bagio.arrays_from_messages(data["controller/status"])
+        run["info"].setdefault("controller", str(run["status"]["controller"][-1]))
     return run
 
 
@@ -84,11 +86,6 @@ def _custom_data(bag):
         return {}
     info = yaml.safe_load(meta.read_text()).get("rosbag2_bagfile_information", {})
     return dict(info.get("custom_data") or {})
-
-
-def _log_span_s(data):
-    times = [s for msgs in data.values() for s, _ in msgs]
-    return (max(times) - min(times)) * 1e-9 if times else 0.0
 
 
 def score_arrays(t, eta, path, saturated=None, **info):
