@@ -21,21 +21,19 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "ros2_ws" / "src" / "dps_control"))
+for _pkg in ("dps_control", "dps_common"):
+    sys.path.insert(0, str(ROOT / "ros2_ws" / "src" / _pkg))
 
+from dps_common.marine import NC_D, NC_M, NC_TAU_MAX  # noqa: E402
 from dps_control.controllers import CONTROLLERS, make_controller  # noqa: E402
 from dps_control.reference import ReferenceModel  # noqa: E402
 
-NC_M = np.diag([5.3122e6, 8.2831e6, 3.7454e9])
-NC_D = np.array([[5.0242e4, 0.0, 0.0], [0.0, 2.7229e5, -4.3933e6], [0.0, -4.3933e6, 4.1894e8]])
-NC_TAU_MAX = np.array([2.268e6, 2.272e6, 3.674e6])
 
-
-def time_updates(name, batch, n, repeat):
+def time_updates(name, batch, n, repeat, cpu=False):
     """Return microseconds per update of controller `name` for `batch` vessels.
 
     Random states around a zero reference (64 of them, cycled), 50 warm-up updates, then
-    the best of `repeat` runs of n updates.
+    the best of `repeat` runs of n updates. ``cpu``: return (wall us, process CPU us).
     """
     rng = np.random.default_rng(0)
     c = make_controller(name, NC_M, NC_D, NC_TAU_MAX, batch=batch)
@@ -47,13 +45,14 @@ def time_updates(name, batch, n, repeat):
         eta, nu = eta[:, 0], nu[:, 0]
     for i in range(50):                                   # warm-up
         c.update(eta[i % 64], nu[i % 64], eta_d, eta_d_dot)
-    best = float("inf")
+    best = best_cpu = float("inf")
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for i in range(n):
             c.update(eta[i % 64], nu[i % 64], eta_d, eta_d_dot)
         best = min(best, (time.perf_counter() - t0) / n)
-    return best * 1e6
+        best_cpu = min(best_cpu, (time.process_time() - c0) / n)
+    return (best * 1e6, best_cpu * 1e6) if cpu else best * 1e6
 
 
 def time_reference(n, repeat):

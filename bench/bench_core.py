@@ -19,8 +19,8 @@ import time
 
 import numpy as np
 
-from dps_common.marine import NC_D, NC_M, NC_TAU_MAX
-from dps_control.controllers import make_controller
+from bench_control import time_updates
+from bench_sim import TAU, timed
 from dps_sim.environment import EnvironmentConfig
 from dps_sim.plant import Plant, PlantConfig
 from dps_tools.scenario import run_core, scenario
@@ -50,33 +50,17 @@ def loop_us(controller, batch, n, repeat):
 
 
 def plant_us(n, repeat, environment=True):
-    """Time the plant step alone, one vessel: (wall, cpu) us per step."""
+    """Time the plant step alone, one vessel: (wall, cpu) us per step (bench_sim.timed)."""
     env = EnvironmentConfig() if environment else EnvironmentConfig(enabled=False)
     plant = Plant(PlantConfig(environment=env), seeds=[1])
-    tau = np.array([2.0e5, -1.0e5, 1.0e6])
-    plant.step(tau)
-
-    def run():
-        for _ in range(n):
-            plant.step(tau)
-    w, c = best_of(run, repeat)
+    plant.step(TAU)
+    w, c = timed(lambda: plant.step(TAU), n, blocks=max(repeat, 1))
     return 1e6 * w / n, 1e6 * c / n
 
 
 def controller_us(name, n, repeat):
-    """Time a controller update alone, one vessel, states cycled: (wall, cpu) us per update."""
-    ctrl = make_controller(name, NC_M, NC_D, NC_TAU_MAX, -NC_TAU_MAX, dt=0.1, batch=1)
-    rng = np.random.default_rng(0)
-    states = [(rng.normal(0, 1, (1, 3)), rng.normal(0, 0.1, (1, 3))) for _ in range(64)]
-    zero = np.zeros(3)
-
-    def run():
-        for k in range(n):
-            eta, nu = states[k % 64]
-            ctrl.update(eta, nu, zero, zero)
-    run()
-    w, c = best_of(run, repeat)
-    return 1e6 * w / n, 1e6 * c / n
+    """Time a controller update alone, one vessel (bench_control.time_updates): (wall, cpu) us."""
+    return time_updates(name, 1, n, repeat, cpu=True)
 
 
 def main(argv=None):

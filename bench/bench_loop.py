@@ -29,15 +29,26 @@ def exe(pkg, name):
 
 
 def run_floor(n, domain):
-    """Run bench/pingpong.py's three processes for n steps; return the wall time (s)."""
+    """Run bench/pingpong.py's three processes for n steps; return the wall time (s).
+
+    The plant's process measures and prints the time; once it has, the other two are given
+    a grace to end by themselves and then killed (the measurement does not depend on them,
+    and a peer that missed the last state, or hangs in its shutdown on a loaded machine,
+    must not fail the benchmark).
+    """
     env = ros_env(domain)
-    procs = [subprocess.Popen([sys.executable, str(REPO / "bench" / "pingpong.py"), role, str(n)],
-                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-             for role in ("waypoint", "controller", "plant")]
+    def start(role):
+        quiet = subprocess.DEVNULL if role != "plant" else subprocess.PIPE   # nothing unread
+        return subprocess.Popen([sys.executable, str(REPO / "bench" / "pingpong.py"), role,
+                                 str(n)], env=env, stdout=quiet, stderr=quiet, text=True)
+    procs = [start(role) for role in ("waypoint", "controller", "plant")]
     try:
         out, err = procs[-1].communicate(timeout=3600)
         for p in procs[:-1]:
-            p.wait(timeout=60)
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                p.kill()
     finally:
         for p in procs:
             if p.poll() is None:

@@ -4,7 +4,7 @@
 #   scripts/run_case.sh [--case 1|2|3] [--controller rafc|afc|fuzzy|mcf|pid] [--seed N]
 #                       [--out DIR] [--realtime [FACTOR]] [--duration S] [--params FILE]
 #                       [--raw-steps] [--composed] [--uncertainty U] [--observer]
-#                       [--fail-at S] [--thrusters FILE]
+#                       [--thrusters [FILE]] [--faults SPECS] [--fail-at S]
 #
 # Starts recorder, controller, waypoint and plant nodes as separate processes (no ros2
 # launch), lockstep by default, waits for them in the ROS graph, shows progress, ends when
@@ -20,11 +20,14 @@
 # --uncertainty U: the plant's model uncertainty (default: the case's, 0 or 0.2).
 # --observer: sensor_node and observer_node in the loop, the controller on state_estimate.
 # --case 3: station keeping on thrusters (thrust_allocator), the worst thruster failing at
-# --fail-at S (default 1800 s); --thrusters FILE: another layout.
+# --fail-at S (default 1800 s). --thrusters [FILE]: thrusters on case 1 or 2 too (FILE:
+# another layout). --faults 'SPEC; SPEC': the run's faults ('time_s=600 thruster=4
+# mode=zero', 'time_s=900 until_s=960 sensor=gnss mode=dropout'; '' = none), instead of
+# case 3's failure.
 # The supervisor is dps_tools/run_case.py.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-case "${1:-}" in -h|--help) sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//'; exit 0;; esac
+case "${1:-}" in -h|--help) sed -n '2,27p' "$0" | sed 's/^# \{0,1\}//'; exit 0;; esac
 DPS_SETUP_QUIET=1 "$here/setup.sh"
 # shellcheck disable=SC1091
 . "$here/env.sh"

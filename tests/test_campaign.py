@@ -263,31 +263,98 @@ def test_report_files_of_the_tiny_campaign(tiny, tmp_path):
     assert "# Campaign tiny: 6 runs" in text and "rafc - pid" in text
 
 
-def test_reproducing_command_records_the_same_run_as_the_row(tiny, tmp_path):
-    """run_case.sh with the row's command (sea via --params, --uncertainty) = the core row."""
+def _reproduce(row, tmp_path, name):
+    """Run a row's reproducing command through ROS; return (its argv, metrics, bag arrays)."""
     from rosutil import fresh_domain, require_ros, ros_env
     from dps_tools import campaign_report
     from dps_tools.score import load_run
     require_ros()
-    _, rows = tiny
-    row = next(r for r in rows if r["controller"] == "rafc" and r["seed"] == 1)
     argv = campaign_report.reproduce_command(row, tmp_path)
-    assert "--params" in argv and "--uncertainty" in argv
-    out = tmp_path / "ros"
+    out = tmp_path / name
     res = subprocess.run([str(REPO / argv[0]), *argv[1:], "--out", str(out)],
                          env=ros_env(fresh_domain()), capture_output=True, text=True,
                          timeout=600)
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
-    recorded = json.loads((out / "metrics.json").read_text())
-    core = json.loads(row["metrics_json"])
+    return argv, json.loads((out / "metrics.json").read_text()), load_run(out / "bag")
+
+
+def _same_run(row, recorded, run, extra=()):
+    """Assert that the recorded ROS run has the row's metrics (listed keys) and final pose."""
     from dps_tools.metrics import METRIC_KEYS
+    core = json.loads(row["metrics_json"])
     for key in (*METRIC_KEYS, "disturbance_gain", "yaw_rms_deg", "yaw_max_deg",
-                "saturation_fraction", "sim_time_s", "per_step", "case", "controller", "seed"):
+                "saturation_fraction", "sim_time_s", "per_step", "case", "controller", "seed",
+                *extra):
         assert recorded[key] == core[key], key
-    run = load_run(out / "bag")
     final = run["eta"][-1]
     assert [float(v) for v in final] == [row["eta_final_x_m"], row["eta_final_y_m"],
                                          row["eta_final_psi_rad"]], "the same trajectory"
+
+
+def test_reproducing_command_records_the_same_run_as_the_row(tiny, tmp_path):
+    """run_case.sh with the row's command (sea via --params, --uncertainty) = the core row."""
+    _, rows = tiny
+    row = next(r for r in rows if r["controller"] == "rafc" and r["seed"] == 1)
+    argv, recorded, run = _reproduce(row, tmp_path, "ros")
+    assert "--params" in argv and "--uncertainty" in argv
+    _same_run(row, recorded, run)
+
+
+REPRO_THRUSTERS = """\
+name: repro_thrusters
+cases: [{case: case1, duration_s: 40, actuation: thrusters}]
+controllers: [pid]
+seeds: [1]
+faults: [[{time_s: 15, thruster: 4, mode: zero}]]
+"""
+REPRO_CASE3_OBSERVER = """\
+name: repro_case3_observer
+cases: [{case: case3, duration_s: 30, measurement: observer}]
+controllers: [rafc]
+seeds: [0]
+faults: [[{time_s: 10, thruster: 4, mode: zero}, {time_s: 12, until_s: 20, sensor: gnss,
+          mode: dropout}]]
+"""
+REPRO_OBSERVER = """\
+name: repro_observer
+cases: [{case: case1, duration_s: 40, measurement: observer}]
+controllers: [rafc]
+seeds: [2]
+faults: [[{time_s: 10, until_s: 25, sensor: gnss, mode: dropout}]]
+"""
+
+
+@pytest.mark.parametrize("text,case", [(REPRO_THRUSTERS, "case1"),
+                                       (REPRO_CASE3_OBSERVER, "case3"),
+                                       (REPRO_OBSERVER, "case1")],
+                         ids=["case1-thrusters-fault", "case3-observer-fault-dropout",
+                              "case1-observer-dropout"])
+def test_rows_with_thrusters_faults_or_observer_are_reproduced_by_their_command(
+        text, case, tmp_path):
+    """A fault, thruster or observer row's command (--thrusters, --faults, --observer) = the row.
+
+    The recorded ROS run has the row's metrics, including the failure and thruster entries
+    (the failed thruster gives no thrust after its fault) and the estimation errors through
+    the dropout; case 3 runs with both a thruster failure and a GNSS dropout.
+    """
+    from dps_tools.campaign import RowStore, load_campaign, run_campaign
+    f = tmp_path / "c.yaml"
+    f.write_text(text)
+    run_campaign(load_campaign(f), tmp_path / "rows", serial=True)
+    row = next(r for r in RowStore(tmp_path / "rows").read() if r["case"] == case)
+    argv, recorded, run = _reproduce(row, tmp_path, "ros")
+    assert "--faults" in argv
+    extra = ["thrust_variation"]
+    if row["actuation"] == "thrusters":
+        assert ("--thrusters" in argv) == (case != "case3")
+        assert recorded["failure"]["thruster"] == 4
+        assert recorded["failure"]["max_thrust_after_failure_N"] == 0.0
+        extra += ["failure", "thrusters"]
+    if row["measurement"] == "observer":
+        assert "--observer" in argv
+        assert recorded["estimation"]["dropouts"], "the gnss dropout is scored"
+        extra.append("estimation")
+    _same_run(row, recorded, run, extra=extra)
 
 
 def test_thruster_campaign_runs_faults_and_reports_station_keeping(tmp_path):
@@ -317,6 +384,6 @@ def test_thruster_campaign_runs_faults_and_reports_station_keeping(tmp_path):
             assert m["failure"]["thruster"] is None and r["max_deviation_m"] is None
     summary = (tmp_path / "out" / "summary.md").read_text()
     assert "max deviation after the failure (m) | pid | 1 |" in summary, summary
-    assert "power proxy" in summary and "run_case has no option yet for faults" in summary
+    assert "power proxy" in summary and "--faults 'time_s=10.0 thruster=4 mode=zero'" in summary
     import pyarrow.parquet as pq      # the row files read as one dataset (null columns cast)
     assert pq.read_table(tmp_path / "out" / "rows").num_rows == 4

@@ -257,3 +257,19 @@ def test_plots_write_png(short_result, tmp_path):
     plot_levels(short_result, tmp_path / "l13.png")
     for name in ("l3.png", "l13.png"):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_markdown_tables_carry_the_result(short_result):
+    """level3.md: the capability numbers and each direction's deciding runs, from the result."""
+    from dps_tools.dnv_level3 import level3_markdown
+    text = level3_markdown(short_result)
+    (row,) = short_result["directions"]
+    held, up = row["intact"]["held_run"], row["intact"]["not_held_run"]
+    assert "| intact | **1** (0 deg) |" in text, text
+    line = next(ln for ln in text.splitlines() if ln.startswith("| 0 |"))
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    assert cells[1] == f"{row['level1']['intact']} / {row['level1']['failure']}"
+    assert cells[2] == "**1**" and cells[6] == f"**{row['failure']['dp_number']}**"
+    assert cells[3] == f"{held['max_excursion_m']:.2f} m, {held['max_heading_error_deg']:.2f} deg"
+    assert cells[4] == f"{up['max_excursion_m']:.2f} m, {up['max_heading_error_deg']:.2f} deg"
+    assert cells[5] == row["failure"]["name"] and cells[9] == "2 + 2"

@@ -269,6 +269,15 @@ def test_a_node_killed_mid_run_is_named_with_its_signal_and_time_and_the_run_is_
     (["--seed", "-1"], "--seed"),
     (["--duration", "0"], "--duration"),
     (["--bogus"], "--bogus"),
+    (["--case", "1", "--faults", "time_s=10 thruster=4 mode=zero"], "needs thrusters"),
+    (["--case", "1", "--faults", "time_s=10 until_s=20 sensor=gnss mode=dropout"],
+     "needs the sensors"),
+    (["--case", "1", "--thrusters", "--faults", "time_s=10 thruster=9 mode=zero"],
+     "thruster 9 does not exist"),
+    (["--case", "1", "--observer", "--faults", "time_s=1 sensor=lidar mode=dropout"],
+     "unknown sensor 'lidar'"),
+    (["--case", "3", "--faults", "time_s=10 thruster=4"], "--faults"),
+    (["--case", "3", "--faults", "", "--fail-at", "10"], "give one"),
 ])
 def test_run_case_rejects_bad_arguments(tmp_path, args, needle):
     res = _run_case(tmp_path / "x", *args, timeout=60)
@@ -393,6 +402,29 @@ def test_run_case_leaves_a_params_file_in_charge(tmp_path):
     assert str(params.resolve()) in from_file
     assert not any(a.startswith("raw_steps:=") for a in from_file)
     assert "raw_steps:=true" in waypoint_command(["--raw-steps"])
+
+
+def test_faults_and_thrusters_reach_the_nodes_that_model_them(tmp_path):
+    """--faults: thruster faults to plant_node, dropouts to sensor_node; --thrusters on case 1.
+
+    Case 3's own failure is replaced by --faults ('' = intact); case 1 with --thrusters gets
+    the allocator and actuation:=thrusters for plant and controller.
+    """
+    from dps_tools.run_case import node_commands, parse_args
+
+    def commands(*argv):
+        return {label: cmd for label, _, cmd in node_commands(parse_args(list(argv)), tmp_path)}
+    drop = "time_s=10 until_s=20 sensor=gnss mode=dropout"
+    c = commands("--case", "1", "--thrusters", "--observer", "--faults",
+                 f"time_s=5 thruster=4 mode=zero; {drop}")
+    assert "allocator" in c and "actuation:=thrusters" in c["controller"]
+    assert "faults:=['time_s=5.0 thruster=4 mode=zero']" in c["plant"]
+    assert "faults:=['time_s=10.0 sensor=gnss mode=dropout until_s=20.0']" in c["sensors"]
+    assert "actuation:=thrusters" not in commands("--case", "1")["plant"]
+    default = commands("--case", "3")["plant"]
+    assert any(a.startswith("faults:=['time_s=1800.0 thruster=") for a in default), default
+    assert not any(a.startswith("faults:=") for a in commands("--case", "3", "--faults", "")
+                   ["plant"]), "an empty --faults runs case 3 intact"
 
 
 @pytest.mark.parametrize("args, needle", [

@@ -96,19 +96,29 @@ def rotation(psi):
     return J
 
 
+def _stacked(x, y, v):
+    """[x, y, v_z] as one new (..., 3) array (x, y: the rotated components)."""
+    out = np.empty(x.shape + (3,))
+    out[..., 0] = x
+    out[..., 1] = y
+    out[..., 2] = v[..., 2]
+    return out
+
+
 def to_body(psi, v, cs=None):
     """J(psi)^T v for earth-frame vectors v (..., 3); ``cs`` = (cos psi, sin psi) if known."""
     c, s = (np.cos(psi), np.sin(psi)) if cs is None else cs
+    v = np.asarray(v, dtype=float)
     vx, vy = v[..., 0], v[..., 1]
-    return np.stack((c * vx + s * vy, c * vy - s * vx, np.broadcast_to(v[..., 2], c.shape)),
-                    axis=-1)
+    return _stacked(np.asarray(c * vx + s * vy), c * vy - s * vx, v)
 
 
 def to_earth(psi, v, cs=None):
     """J(psi) v for body-frame vectors v (..., 3)."""
     c, s = (np.cos(psi), np.sin(psi)) if cs is None else cs
+    v = np.asarray(v, dtype=float)
     vx, vy = v[..., 0], v[..., 1]
-    return np.stack((c * vx - s * vy, s * vx + c * vy, v[..., 2]), axis=-1)
+    return _stacked(np.asarray(c * vx - s * vy), s * vx + c * vy, v)
 
 
 _PI = math.pi

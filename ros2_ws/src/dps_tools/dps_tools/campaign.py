@@ -483,10 +483,8 @@ def run_task(params_list, keys, version):
     Runs on a Dask worker: refuses (RuntimeError) when the worker's code version differs
     from the client's, so every row's key names the code that computed it.
     """
-    from dps_common.thrusters import load_layout
     from dps_tools.scenario import run_core
     from dps_tools.score import score_core_run
-    from dps_tools.station import core_station_metrics
     mine = code_version()
     if mine != version:
         raise RuntimeError(f"worker {socket.gethostname()}:{os.getpid()} runs code version "
@@ -498,15 +496,12 @@ def run_task(params_list, keys, version):
     run = run_core(sc, p0["controller"], seeds)
     wall = time.perf_counter() - start
     rows = []
-    layout = load_layout(sc.thrusters_file) if p0["actuation"] == "thrusters" else None
     case_no = int(p0["case"][4:])
     reference = "raw_steps" if p0["raw_steps"] else "model"
     for b, (params, key) in enumerate(zip(params_list, keys)):
-        m = score_core_run(run, b, sc.path, case=case_no, controller=p0["controller"],
+        m = score_core_run(run, b, sc, case=case_no, controller=p0["controller"],
                            seed=params["seed"], reference=reference,
                            wall_time_s=wall / len(seeds))
-        if layout is not None:
-            m.update(core_station_metrics(run, sc, layout, b))
         env = sc.environment
         row = {"key": key, "case": params["case"], "controller": params["controller"],
                "seed": params["seed"], "sea": params["sea"],

@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shlex
 import socket
 import time
 from pathlib import Path
@@ -65,21 +66,27 @@ def _stats(vals):
 def reproduce_command(row, out):
     """Return the argv of the scripts/run_case.sh run that reproduces a row as a ROS run.
 
-    Writes ``out/repro/<key>.yaml`` (plant_node's environment.* parameters) when the row's
-    sea state changes the case's seas. Raises ValueError for what run_case cannot express
-    (faults, another measurement or actuation stage, until they get run_case options).
+    The row's case, controller, seed, duration, uncertainty and reference mode, with
+    ``--observer`` (measurement ``observer``), ``--thrusters`` (actuation ``thrusters`` on
+    cases 1 and 2; case 3 has them) and ``--faults`` (its fault set; on case 3 always, ''
+    for intact, since run_case's case 3 otherwise fails its worst thruster). Writes
+    ``out/repro/<key>.yaml`` (plant_node's environment.* parameters) when the row's sea
+    state changes the case's seas.
     """
     params = json.loads(row["params_json"])
-    if params["fault_list"] or params["measurement"] != "true" or \
-            params["actuation"] != "generalized":
-        raise ValueError(f"row {row['key']}: run_case has no option yet for faults "
-                         f"{params['fault_list']}, measurement {params['measurement']!r} or "
-                         f"actuation {params['actuation']!r}")
-    argv = ["scripts/run_case.sh", "--case", params["case"][4:], "--controller",
+    case = params["case"][4:]
+    observer = params["measurement"] == "observer"
+    argv = ["scripts/run_case.sh", "--case", case, "--controller",
             params["controller"], "--seed", str(params["seed"]), "--duration",
             f"{params['duration_s']:g}", "--uncertainty", repr(float(params["uncertainty"]))]
     if params["raw_steps"]:
         argv.append("--raw-steps")
+    if observer:
+        argv.append("--observer")
+    if params["actuation"] == "thrusters" and case != "3":
+        argv.append("--thrusters")
+    if params["fault_list"] or case == "3":
+        argv += ["--faults", "; ".join(params["fault_list"])]
     if params["sea_changes"]:
         repro = Path(out) / "repro"
         repro.mkdir(parents=True, exist_ok=True)
@@ -182,7 +189,7 @@ def summary_markdown(name, rows, stats, pairs, worst, rate=None):
     lines += ["", "## Worst cases and the commands that reproduce them (recorded ROS runs)",
               ""]
     for w in worst:
-        cmd = " ".join(w["command"]) if w["command"] else w["why_no_command"]
+        cmd = shlex.join(w["command"]) if w["command"] else w["why_no_command"]
         lines.append(f"- {labels[w['quantity']]} = {_fmt(w['value'])}: {w['controller']}, "
                      f"{w['case']}, sea {w['sea']}, u = {w['uncertainty']:g}, faults "
                      f"{w['faults']}, seed {w['seed']}: `{cmd}`")

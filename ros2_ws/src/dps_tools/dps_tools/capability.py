@@ -31,7 +31,6 @@ scipy's linear programming (HiGHS); no ROS.
 """
 from __future__ import annotations
 
-import argparse
 import itertools
 import math
 import os
@@ -42,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dps_common.cli import OneLineParser, UsageError
 from dps_common.marine import DOFS, NC_D, NC_TAU_MAX
 from dps_common.thrusters import load_layout
 from dps_control.allocation import force_polygon
@@ -259,12 +259,17 @@ def report(layout_file=None, simulate=False, controller="rafc", seed=0, command=
 
 def main(argv=None):
     """Command line (see the module docstring); bad input: one line, exit 2."""
-    ap = argparse.ArgumentParser(prog="capability", description=__doc__.splitlines()[0])
+    ap = OneLineParser(prog="capability", description=__doc__.splitlines()[0])
     ap.add_argument("--thrusters", default=None, help="layout YAML (default: Northern Clipper)")
-    ap.add_argument("--out")
-    ap.add_argument("--simulate", action="store_true")
-    ap.add_argument("--controller", default="rafc")
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", help="the report's FILE.md (default: stdout); --level1, "
+                                  "--level3: the output DIR")
+    ap.add_argument("--simulate", action="store_true",
+                    help="report: also run case 3 in memory with each thruster failing and "
+                         "rank the failures by the deviation they cause")
+    ap.add_argument("--controller", default="rafc",
+                    help="--simulate, --level3: the controller (default rafc)")
+    ap.add_argument("--seed", type=int, default=0,
+                    help="--simulate: the seed of the seas (default 0; Level 3 uses seed 0)")
     ap.add_argument("--level1", action="store_true",
                     help="DNV-ST-0111 Level 1 capability to --out DIR (level1.json/.png)")
     ap.add_argument("--direction-step", type=float, default=10.0,
@@ -277,7 +282,11 @@ def main(argv=None):
                     help="--level3: run length, s (default 900: a third settling, then the "
                          "evaluation window)")
     ap.add_argument("--workers", default="2", help="--level3: Dask LocalCluster workers")
-    args = ap.parse_args(argv)
+    try:
+        args = ap.parse_args(argv)
+    except UsageError as exc:
+        print(f"capability: {exc}", file=sys.stderr)
+        return 2
     command = "scripts/capability.sh" + "".join(
         f" {a}" for a in (argv if argv is not None else sys.argv[1:]))
     if args.level3:
@@ -362,10 +371,10 @@ def _level3_options(args):
 
 
 def _main_level3(args, command):
-    """Write DIR/level3.json, level3.png and level1_level3.png; bad input: one line, exit 2."""
+    """Write DIR/level3.json, level3.md, level3.png, level1_level3.png; bad input: exit 2."""
     import json
 
-    from dps_tools.dnv_level3 import level3, plot_level3, plot_levels
+    from dps_tools.dnv_level3 import level3, level3_markdown, plot_level3, plot_levels
     try:
         criteria, step, workers = _level3_options(args)
     except ValueError as exc:
@@ -380,10 +389,11 @@ def _main_level3(args, command):
                            "python": platform.python_version(), "command": command,
                            "layout_file": Path(lay.source).name}
     (out / "level3.json").write_text(json.dumps(result, indent=1) + "\n")
+    (out / "level3.md").write_text(level3_markdown(result))
     plot_level3(result, out / "level3.png")
     plot_levels(result, out / "level1_level3.png")
     s, c = result["summary"], result["cost"]
-    print(f"capability: wrote {out / 'level3.json'}, {out / 'level3.png'} and "
+    print(f"capability: wrote {out / 'level3.json'}, level3.md, {out / 'level3.png'} and "
           f"{out / 'level1_level3.png'}: min DP number intact {s['intact_min_dp_number']}, "
           f"worst single failure {s['failure_min_dp_number']} ({c['runs']} runs, "
           f"{c['wall_s']:.0f} s wall on {c['workers']} worker(s), {c['ms_per_step']} ms per "

@@ -77,12 +77,10 @@ def core_results(case, controllers, seeds, n_steps=None, raw_steps=False, observ
         wall = time.perf_counter() - start
         results[label] = []
         for b, seed in enumerate(seeds):
-            results[label].append(score_core_run(run, b, sc.path, case=int(case),
+            results[label].append(score_core_run(run, b, sc, case=int(case),
                                                  controller=name, seed=int(seed),
                                                  reference=reference_mode(raw_steps),
                                                  wall_time_s=wall / len(seeds)))
-            from dps_tools.observed import add_core_observer_metrics   # issue 11
-            add_core_observer_metrics(run, b, results[label][-1])
         traces[label] = (run["t"], run["eta"][0])
         print(f"compare: case {case} {label} ({reference_mode(raw_steps)}): {len(seeds)} "
               f"seed(s) in {wall:.1f} s", flush=True)
@@ -90,11 +88,8 @@ def core_results(case, controllers, seeds, n_steps=None, raw_steps=False, observ
 
 
 def core_results_case3(controllers, seeds, n_steps=None):
-    """Case 3 in memory: one batched run per controller, failure and thruster metrics."""
-    from dps_common.thrusters import load_layout
-    from dps_tools.station import core_station_metrics
+    """Case 3 in memory: one batched run per controller, scored as its recorded run is."""
     sc = scenario(3)
-    layout = load_layout(sc.thrusters_file)
     results, traces = {}, {}
     for name in controllers:
         results[name] = []
@@ -102,10 +97,9 @@ def core_results_case3(controllers, seeds, n_steps=None):
         run = run_core(sc, name, seeds, n_steps=n_steps)
         wall = time.perf_counter() - start
         for b, seed in enumerate(seeds):
-            m = {"case": 3, "controller": name, "seed": int(seed),
-                 "wall_time_s": wall / len(seeds)}
-            m.update(core_station_metrics(run, sc, layout, b))
-            results[name].append(m)
+            results[name].append(score_core_run(run, b, sc, case=3, controller=name,
+                                                seed=int(seed), reference="model",
+                                                wall_time_s=wall / len(seeds)))
         traces[name] = (run["t"], run["eta"][0])
         print(f"compare: case 3 {name}: {len(seeds)} seed(s) in {wall:.1f} s", flush=True)
     return results, traces

@@ -383,6 +383,52 @@ def level3(thrusters_file="", controller="rafc", criteria=None, step_deg=DIRECTI
     }
 
 
+def _run_text(run):
+    """'4.25 m, 1.87 deg' of a run (its largest excursion and heading error), or '-'."""
+    if not run:
+        return "-"
+    return f"{run['max_excursion_m']:.2f} m, {run['max_heading_error_deg']:.2f} deg"
+
+
+def level3_markdown(result):
+    """Markdown tables of a level3() result (written as DIR/level3.md beside the JSON).
+
+    The smallest DP number intact and with the worst failure (with the directions where it
+    occurs), then per direction: Level 1, the Level 3 number, the deciding runs (held at the
+    number, not held one up) and the number of runs, intact and failed.
+    """
+    rows, summary, gen = result["directions"], result["summary"], result.get("generated", {})
+    cost = result["cost"]
+    lines = [f"# DP capability Level 3 ({result['controller']}, {result['layout']})", "",
+             f"Generated {gen.get('date', '?')} on {gen.get('machine', '?')} "
+             f"({gen.get('arch', '?')}, {gen.get('cpus', '?')} cpus, Python "
+             f"{gen.get('python', '?')}) by `{gen.get('command', '?')}`: direction step "
+             f"{result['direction_step_deg']:g} deg, {cost['runs']} runs "
+             f"({cost['steps']} vessel-steps), {cost['wall_s']:.0f} s wall on "
+             f"{cost['workers']} worker(s), {cost['ms_per_step']} ms per vessel-step inside "
+             f"the runs.", "",
+             f"| | smallest DP number over the {len(rows)} directions | wind speed of that "
+             "DP number |", "|---|---|---|"]
+    for key, label in (("intact", "intact"),
+                       ("failure", "worst single thruster failure (per direction)")):
+        n = summary[f"{key}_min_dp_number"]
+        where = ", ".join(f"{r['theta_deg']:g}" for r in rows if r[key]["dp_number"] == n)
+        lines.append(f"| {label} | **{n}** ({where} deg) | "
+                     f"{summary[f'{key}_min_wind_speed_m_s']:g} m/s |")
+    lines += ["", "| theta (deg) | Level 1 intact / failure | Level 3 intact | held run | "
+              "next up, not held | failed thruster | Level 3 failure | held run | next up, "
+              "not held | runs |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        i, f = r["intact"], r["failure"]
+        lines.append(f"| {r['theta_deg']:g} | {r['level1']['intact']} / "
+                     f"{r['level1']['failure']} | **{i['dp_number']}** | "
+                     f"{_run_text(i.get('held_run'))} | {_run_text(i.get('not_held_run'))} | "
+                     f"{f['name']} | **{f['dp_number']}** | {_run_text(f.get('held_run'))} | "
+                     f"{_run_text(f.get('not_held_run'))} | {len(i['runs'])} + "
+                     f"{len(f['runs'])} |")
+    return "\n".join(lines) + "\n"
+
+
 def plot_level3(result, path):
     """Polar Level 3 plot: DP number per direction, intact and worst-failure curves (PNG)."""
     from dps_tools.dnv_capability import plot_capability

@@ -135,13 +135,25 @@ def observer_run(data, state_steps):
 def add_observer_metrics(run, metrics):
     """Add ``thrust_variation`` (always) and ``estimation`` (with an estimate) to metrics.
 
-    ``run``: score.load_run's arrays (tau per answered step; eta_hat etc. when recorded).
+    ``run``: score.load_run's arrays (tau per answered step; eta_hat etc. when recorded), or
+    a vessel of an in-memory run (dps_tools.observed.add_core_observer_metrics). Both are
+    scored on the n steps the plant integrated: the commands of states 0..n-1 and the
+    estimates of those states (a recorded run's controller also answers the last state,
+    a command never applied; the in-memory core has neither).
     """
+    n = min(len(run["tau"]), len(run["t"]) - 1)
     metrics["thrust_variation"] = {
-        "sum_abs_dtau": thrust_variation(run["tau"]), "unit": "N, N, N*m",
-        "steps": int(max(0, len(run["tau"]) - 1))}
+        "sum_abs_dtau": thrust_variation(run["tau"][:n]), "unit": "N, N, N*m",
+        "steps": int(max(0, n - 1))}
     if run.get("eta_hat") is None:
         return metrics
+    metrics["observer"] = True
+    t = run["t"][:n]
+    flags = run.get("dropout_flags") or {}
+    dropouts = {s: flag_windows(t, np.asarray(f)[:n]) for s, f in flags.items()}
+    metrics["estimation"] = estimation_metrics(t, run["eta"][:n], run["nu"][:n],
+                                               run["eta_hat"][:n], run["nu_hat"][:n], dropouts)
+    return metrics
     metrics["observer"] = True
     flags = run.get("dropout_flags") or {}
     dropouts = {s: flag_windows(run["t"], f) for s, f in flags.items()}

@@ -75,10 +75,11 @@ class SensorsAndObserver:
         return est.eta, est.nu
 
 
-def observer_commands(commands, args, ros, executable):
+def observer_commands(commands, args, ros, executable, faults=()):
     """Node commands of run_case with sensors and observer in the loop (``--observer``).
 
-    Adds sensor_node (seeded with the run's seed, answering every state) and observer_node
+    Adds sensor_node (seeded with the run's seed, answering every state; ``faults``: its
+    ``-p faults:=[...]`` arguments, the sensor dropouts of the run) and observer_node
     before the plant, and remaps the controller's ``state`` to ``state_estimate``. The plant
     still waits for three subscribers of ``state``: the recorder, the waypoint node and the
     sensor node.
@@ -90,7 +91,7 @@ def observer_commands(commands, args, ros, executable):
         if label == "plant":
             out.append(("sensors", "sensor_node",
                         [executable("dps_sim", "sensor_node"), *ros,
-                         "-p", f"seed:={args.seed}"]))
+                         "-p", f"seed:={args.seed}", *faults]))
             out.append(("observer", "observer_node",
                         [executable("dps_control", "observer_node"), *ros]))
         out.append((label, name, cmd))
@@ -108,20 +109,17 @@ def measurement_kinds(observer):
 def add_core_observer_metrics(run, b, metrics):
     """Add thrust_variation (and for an observer run: observer, estimation) for vessel b.
 
-    The same quantities score.score_bag adds for a recorded run (dps_tools.estimation).
+    The same quantities, by the same function, as score.score_bag adds for a recorded run
+    (dps_tools.estimation.add_observer_metrics).
     """
-    from dps_tools.estimation import estimation_metrics, flag_windows, thrust_variation
-    n = run["tau"].shape[1]
-    metrics["thrust_variation"] = {"sum_abs_dtau": thrust_variation(run["tau"][b]),
-                                   "unit": "N, N, N*m", "steps": max(0, n - 1)}
-    if "eta_hat" not in run:
-        return metrics
-    t = run["t"][:n]
-    dropouts = {s: flag_windows(t, run[f"{s}_dropout"]) for s in ("gnss", "gyro")}
-    metrics["observer"] = True
-    metrics["estimation"] = estimation_metrics(t, run["eta"][b, :n], run["nu"][b, :n],
-                                               run["eta_hat"][b], run["nu_hat"][b], dropouts)
-    return metrics
+    from dps_tools.estimation import add_observer_metrics
+    observed = "eta_hat" in run
+    vessel = {"t": run["t"], "eta": run["eta"][b], "nu": run["nu"][b], "tau": run["tau"][b],
+              "eta_hat": run["eta_hat"][b] if observed else None,
+              "nu_hat": run["nu_hat"][b] if observed else None,
+              "dropout_flags": {s: run[f"{s}_dropout"] for s in ("gnss", "gyro")}
+              if observed else None}
+    return add_observer_metrics(vessel, metrics)
 
 
 #: case metrics compared between a controller on the true state and on the observer

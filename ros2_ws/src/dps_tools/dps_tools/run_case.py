@@ -2,7 +2,8 @@
 
     run_case [--case 1|2|3] [--controller rafc|afc|fuzzy|mcf|pid] [--seed N] [--out DIR]
              [--realtime [FACTOR]] [--duration S] [--params FILE] [--raw-steps] [--composed]
-             [--fail-at S] [--thrusters FILE] [--uncertainty U]
+             [--uncertainty U] [--observer] [--thrusters [FILE]] [--faults SPECS]
+             [--fail-at S]
 
 Starts recorder_node, the controller, waypoint_node and plant_node as separate processes
 (no ros2 launch), each logging to DIR/logs/<name>.log. Readiness comes from the ROS graph:
@@ -24,7 +25,10 @@ Case 3 (single-failure station keeping, dps_tools.scenario.case3_scenario) adds
 thrust_allocator between the controller and plant_node (actuation:=thrusters for both),
 holds (0 m, 0 m, 20 deg) and fails the worst single thruster (dps_tools.capability) at
 ``--fail-at`` s (default 1800 s) of 3600 s; ``--thrusters FILE`` replaces the Northern
-Clipper layout. Ctrl-C stops every node, keeps
+Clipper layout, ``--thrusters`` on case 1 or 2 puts the thrusters in their loop too.
+``--faults`` gives the run's faults (plant_node takes the thruster faults, sensor_node the
+sensor dropouts; on case 3 instead of its failure), so every campaign row has a command
+(dps_tools.campaign_report.reproduce_command). Ctrl-C stops every node, keeps
 a complete bag, scores it as partial and exits 130. Bad arguments: one line, exit 2.
 """
 import math
@@ -72,7 +76,14 @@ def parse_args(argv):
     ap.add_argument("--composed", action="store_true",
                     help="every node in one process and one executor")
     ap.add_argument("--fail-at", help="case 3: time of the thruster failure (s)")
-    ap.add_argument("--thrusters", help="case 3: thruster layout YAML")
+    ap.add_argument("--thrusters", nargs="?", const="", metavar="FILE",
+                    help="thrusters and thrust allocation in the loop (case 3 always has "
+                         "them); FILE: another thruster layout YAML")
+    ap.add_argument("--faults", metavar="SPECS",
+                    help="the run's faults, ';'-separated dps_common.faults strings, e.g. "
+                         "'time_s=600 thruster=4 mode=zero; time_s=900 until_s=960 "
+                         "sensor=gnss mode=dropout' ('' = none); case 3: instead of its "
+                         "worst-thruster failure")
     ap.add_argument("--uncertainty", help="model uncertainty u (default: the case's)")
     ap.add_argument("--observer", action="store_true",
                     help="sensors (sensor_node) and observer (observer_node) in the loop: "
@@ -81,8 +92,11 @@ def parse_args(argv):
     if args.case not in ("1", "2", "3"):
         raise UsageError(f"--case '{args.case}': must be 1, 2 or 3")
     args.case = int(args.case)
-    if args.case != 3 and (args.fail_at is not None or args.thrusters is not None):
-        raise UsageError("--fail-at and --thrusters are options of --case 3")
+    if args.case != 3 and args.fail_at is not None:
+        raise UsageError("--fail-at is an option of --case 3")
+    if args.fail_at is not None and args.faults is not None:
+        raise UsageError("--fail-at and --faults: give one (--faults replaces case 3's "
+                         "failure)")
     if args.fail_at is not None:
         try:
             args.fail_at = float(args.fail_at)
@@ -91,13 +105,15 @@ def parse_args(argv):
                              f">= 0") from None
         if not (math.isfinite(args.fail_at) and args.fail_at >= 0):
             raise UsageError(f"--fail-at '{args.fail_at:g}': must be a number of seconds >= 0")
-    if args.thrusters is not None:
+    args.actuation = "thrusters" if args.case == 3 or args.thrusters is not None else \
+        "generalized"
+    if args.thrusters:
         if not Path(args.thrusters).is_file():
             raise UsageError(f"--thrusters '{args.thrusters}': no such file")
         args.thrusters = str(Path(args.thrusters).resolve())
-    if args.observer and args.case == 3:
-        raise UsageError("--observer with --case 3: not supported yet (case 3 runs on the true "
-                         "state)")
+    else:
+        args.thrusters = None
+    args.faults = _faults(args)
     if args.controller not in CONTROLLERS:
         raise UsageError(f"--controller '{args.controller}': must be one of "
                          f"{', '.join(CONTROLLERS)}")
@@ -123,27 +139,68 @@ def parse_args(argv):
     return args
 
 
+def _faults(args):
+    """Return the Faults of ``--faults`` (None when not given), checked against the stages."""
+    if args.faults is None:
+        return None
+    from dps_common import faults as faultlib
+    from dps_common.sensing import SENSORS
+    specs = [part.strip() for part in args.faults.split(";") if part.strip()]
+    try:
+        faults = faultlib.faults_from_list(specs, "--faults")
+    except faultlib.FaultError as exc:
+        raise UsageError(" ".join(str(exc).split())) from None
+    for f in faults:
+        if f.thruster is not None and args.actuation != "thrusters":
+            raise UsageError(f"--faults '{faultlib.format_fault(f)}': a thruster fault needs "
+                             f"thrusters in the loop (--thrusters or --case 3)")
+        if f.sensor is not None and not args.observer:
+            raise UsageError(f"--faults '{faultlib.format_fault(f)}': a sensor fault needs "
+                             f"the sensors in the loop (--observer)")
+    try:
+        if args.actuation == "thrusters":
+            from dps_common.thrusters import load_layout
+            faultlib.check_targets(faults, thrusters=load_layout(args.thrusters or "").m)
+        faultlib.check_targets(faults, sensors=SENSORS)
+    except ValueError as exc:
+        raise UsageError(f"--faults: {' '.join(str(exc).split())}") from None
+    return faults
+
+
 def executable(package, name):
     """Path of an installed executable (the standard layout `ros2 run` uses)."""
     from ament_index_python.packages import get_package_prefix
     return str(Path(get_package_prefix(package)) / "lib" / package / name)
 
 
-def case3_setup(args):
-    """Case 3: (scenario, plant_node parameters, allocator parameters) for args."""
+def thruster_setup(args):
+    """Thrusters in the loop: (scenario, plant_node parameters, layout parameters) for args.
+
+    Case 3 fails its worst thruster at ``--fail-at`` (default 1800 s) unless ``--faults``
+    gives the faults; cases 1 and 2 (``--thrusters``) run with ``--faults`` or none.
+    """
     from dataclasses import replace
 
-    from dps_common.faults import format_fault
     from dps_tools.scenario import scenario
-    sc = scenario(3, thrusters_file=args.thrusters or "")
+    changes = {"thrusters_file": args.thrusters or "", "actuation": "thrusters"}
+    if args.faults is not None:
+        changes["faults"] = args.faults
+    sc = scenario(args.case, **changes)
     if args.fail_at is not None:
         sc = replace(sc, faults=tuple(replace(f, time_s=args.fail_at) for f in sc.faults))
     layout = ["-p", f"thrusters_file:={args.thrusters}"] if args.thrusters else []
     eta0 = ",".join(f"{float(v)!r}" for v in sc.initial_eta)
-    faults = ",".join(f"'{format_fault(f)}'" for f in sc.faults)
     plant = ["-p", "actuation:=thrusters", "-p", f"initial_eta:=[{eta0}]",
-             "-p", f"faults:=[{faults}]", *layout]
+             *_fault_parameter(sc.faults, "thruster"), *layout]
     return sc, plant, layout
+
+
+def _fault_parameter(faults, kind):
+    """Return the ``-p faults:=[...]`` arguments of the ``kind`` ("thruster", "sensor") faults."""
+    from dps_common.faults import format_fault
+    mine = [f for f in faults if f.target[0] == kind]
+    return ["-p", "faults:=[" + ",".join(f"'{format_fault(f)}'" for f in mine) + "]"] \
+        if mine else []
 
 
 def node_commands(args, out):
@@ -160,13 +217,17 @@ def node_commands(args, out):
         uncertainty = 0.2 if args.case == 2 else 0.0
     ctrl = f"{args.controller}_node"
     plant_extra, ctrl_extra, alloc = [], [], []
-    if args.case == 3:
-        sc, plant_extra, layout = case3_setup(args)
+    faults = args.faults or ()
+    if args.actuation == "thrusters":
+        sc, plant_extra, layout = thruster_setup(args)
+        faults = sc.faults
         ctrl_extra = ["-p", "actuation:=thrusters"]
         alloc = [("allocator", "thrust_allocator",
                   [executable("dps_control", "thrust_allocator"), *ros, *layout])]
-        meta = meta[:-1] + ", actuation=thrusters, faults=" + ";".join(
-            f"{f.thruster}@{f.time_s:g}s" for f in sc.faults) + "]"
+        meta = meta[:-1] + ", actuation=thrusters]"
+    if faults:
+        from dps_common.faults import format_fault
+        meta = meta[:-1] + ", faults=" + "; ".join(map(format_fault, faults)) + "]"
     nodes = [
         ("recorder", "recorder_node",
          [executable("dps_tools", "recorder_node"), *ros, "-p", f"output:={out / 'bag'}",
@@ -187,7 +248,8 @@ def node_commands(args, out):
     commands = nodes[:3] + alloc + nodes[3:]
     if getattr(args, "observer", False):
         from dps_tools.observed import observer_commands
-        commands = observer_commands(commands, args, ros, executable)
+        commands = observer_commands(commands, args, ros, executable,
+                                     _fault_parameter(faults, "sensor"))
     return commands
 
 

@@ -127,26 +127,27 @@ def _thruster_arrays(state_steps, data):
 def thruster_scores(run, layout_file=None):
     """metrics.json ``failure`` and ``thrusters`` entries of a bag's thruster run.
 
-    The held pose is the path's only waypoint (case 3); a path of several waypoints is held
-    against the reference (eta_d) at each state. T_max comes from the layout
-    (``layout_file``, '' or None: the Northern Clipper), whose thruster names must be the
-    bag's.
+    Scored on the states a step followed (all but the run's last state, as the in-memory
+    core scores them: dps_tools.station.core_station_metrics), against
+    dps_tools.station.held_pose (the path's only waypoint, else eta_d at each state). T_max
+    comes from the layout (``layout_file``, '' or None: the Northern Clipper), whose
+    thruster names must be the bag's.
     """
     from dps_common.thrusters import load_layout
-    from dps_tools.station import station_metrics
+    from dps_tools.station import held_pose, station_metrics
     th = run["thrusters"]
     lay = load_layout(layout_file or None)
     if list(lay.names) != th["names"]:
         raise ValueError(f"the bag's thrusters {th['names']} are not those of the layout "
                          f"{lay.source} {list(lay.names)}: give the run's thrusters file")
     index = {int(k): i for i, k in enumerate(run["step"])}
-    rows = [index[int(k)] for k in th["step"]]
-    if len(run["path"]) == 1 or run["eta_d"] is None:
-        held = run["path"][0, 1:4]
-    else:
-        held = run["eta_d"][rows]
-    return station_metrics(run["t"][rows], run["eta"][rows], held, th["available"],
-                           th["thrust"], lay.T_max, names=lay.names)
+    last = int(run["step"][-1])
+    keep = [j for j, k in enumerate(th["step"]) if int(k) < last]
+    rows = [index[int(th["step"][j])] for j in keep]
+    eta_d = None if run["eta_d"] is None else run["eta_d"][rows]
+    return station_metrics(run["t"][rows], run["eta"][rows], held_pose(run["path"], eta_d),
+                           th["available"][keep], th["thrust"][keep], lay.T_max,
+                           names=lay.names)
 
 
 def _custom_data(bag):
@@ -179,18 +180,29 @@ def score_arrays(t, eta, path, saturated=None, disturbance=None, **info):
     return out
 
 
-def score_core_run(run, b, path, **info):
-    """metrics.json content of vessel ``b`` of a dps_tools.scenario.run_core result.
+def score_core_run(run, b, sc, **info):
+    """metrics.json content of vessel ``b`` of a dps_tools.scenario.run_core result of ``sc``.
 
-    Saturation and disturbance of the steps 0..n-1 placed at their states (the last state
-    has no step: not saturated, load unknown), then score_arrays with ``info``.
+    What score_bag gives the recorded run of the same scenario: score_arrays with ``info``
+    (saturation and disturbance of the steps 0..n-1 placed at their states; the last state
+    has no step: not saturated, load unknown), thrust_variation and, with the observer, its
+    estimation errors (dps_tools.observed.add_core_observer_metrics), and with thrusters the
+    ``failure`` and ``thrusters`` entries (dps_tools.station.core_station_metrics).
     """
+    from dps_tools.observed import add_core_observer_metrics
     n = len(run["t"])
     sat = np.zeros((n, 3), dtype=bool)
     sat[:-1] = run["saturated"][b]
     dist = np.full((n, 3), np.nan)   # the last state has no step, hence no load
     dist[:-1] = run["disturbance"][b]
-    return score_arrays(run["t"], run["eta"][b], path, saturated=sat, disturbance=dist, **info)
+    metrics = score_arrays(run["t"], run["eta"][b], sc.path, saturated=sat, disturbance=dist,
+                           **info)
+    add_core_observer_metrics(run, b, metrics)
+    if sc.actuation == "thrusters":
+        from dps_common.thrusters import load_layout
+        from dps_tools.station import core_station_metrics
+        metrics.update(core_station_metrics(run, sc, load_layout(sc.thrusters_file), b))
+    return metrics
 
 
 def _int_or_none(value):

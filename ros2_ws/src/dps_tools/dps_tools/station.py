@@ -30,7 +30,7 @@ import numpy as np
 
 from dps_common.marine import wrap_angle
 
-__all__ = ["FOOTPRINT_RADIUS_M", "station_metrics", "core_station_metrics"]
+__all__ = ["FOOTPRINT_RADIUS_M", "station_metrics", "held_pose", "core_station_metrics"]
 
 FOOTPRINT_RADIUS_M = 5.0
 
@@ -107,13 +107,24 @@ def station_metrics(t, eta, held, available, thrust, T_max, names=None,
     return {"failure": failure, "thrusters": thrusters}
 
 
+def held_pose(path, eta_d):
+    """Return the held pose: the path's only waypoint, else the reference at each state.
+
+    ``path`` (W, 4) rows (t, x, y, psi); ``eta_d`` (N, 3) the reference of the scored
+    states (used only when the path has several waypoints).
+    """
+    path = np.asarray(path, dtype=float)
+    return path[0, 1:4] if len(path) == 1 or eta_d is None else np.asarray(eta_d, float)
+
+
 def core_station_metrics(run, sc, layout, b=0):
     """station_metrics of vessel b of an in-memory thruster run (dps_tools.scenario.run_core).
 
     The states t_0 .. t_n-1, whose thrusters' state the run holds (the last state t_n has
-    none); the held pose is the scenario path's first row.
+    none; a recorded run is scored on the same states, dps_tools.score.thruster_scores);
+    the held pose is held_pose's.
     """
     n = run["thrust"].shape[1]
-    return station_metrics(run["t"][:n], run["eta"][b, :n], sc.path[0, 1:4],
+    return station_metrics(run["t"][:n], run["eta"][b, :n], held_pose(sc.path, run["eta_d"]),
                            run["available"][b], run["thrust"][b], layout.T_max,
                            names=layout.names)
