@@ -154,12 +154,6 @@ def add_observer_metrics(run, metrics):
     metrics["estimation"] = estimation_metrics(t, run["eta"][:n], run["nu"][:n],
                                                run["eta_hat"][:n], run["nu_hat"][:n], dropouts)
     return metrics
-    metrics["observer"] = True
-    flags = run.get("dropout_flags") or {}
-    dropouts = {s: flag_windows(run["t"], f) for s, f in flags.items()}
-    metrics["estimation"] = estimation_metrics(run["t"], run["eta"], run["nu"],
-                                               run["eta_hat"], run["nu_hat"], dropouts)
-    return metrics
 
 
 def estimation_markdown(metrics):

@@ -41,6 +41,7 @@ from pathlib import Path
 
 from dps_common import stamps
 from dps_common.cli import OneLineParser, UsageError
+from dps_common.faults import format_fault
 from dps_control.controllers import CONTROLLERS
 from dps_control.paths import case_duration
 
@@ -114,6 +115,7 @@ def parse_args(argv):
     else:
         args.thrusters = None
     args.faults = _faults(args)
+    args.faults_text = "; ".join(format_fault(f) for f in args.faults or ())
     if args.controller not in CONTROLLERS:
         raise UsageError(f"--controller '{args.controller}': must be one of "
                          f"{', '.join(CONTROLLERS)}")
@@ -197,7 +199,6 @@ def thruster_setup(args):
 
 def _fault_parameter(faults, kind):
     """Return the ``-p faults:=[...]`` arguments of the ``kind`` ("thruster", "sensor") faults."""
-    from dps_common.faults import format_fault
     mine = [f for f in faults if f.target[0] == kind]
     return ["-p", "faults:=[" + ",".join(f"'{format_fault(f)}'" for f in mine) + "]"] \
         if mine else []
@@ -226,7 +227,6 @@ def node_commands(args, out):
                   [executable("dps_control", "thrust_allocator"), *ros, *layout])]
         meta = meta[:-1] + ", actuation=thrusters]"
     if faults:
-        from dps_common.faults import format_fault
         meta = meta[:-1] + ", faults=" + "; ".join(map(format_fault, faults)) + "]"
     nodes = [
         ("recorder", "recorder_node",
@@ -460,8 +460,11 @@ def run(args):
     out = out.resolve()
     print(f"{NAME}: case {args.case}, controller {args.controller}, seed {args.seed}, {mode}"
           f"{', raw waypoint steps' if args.raw_steps else ''}"
-          f"{', composed (one process)' if args.composed else ''}, {args.duration:g} s simulated",
-          flush=True)
+          f"{', composed (one process)' if args.composed else ''}"
+          f"{', sensors and observer' if args.observer else ''}"
+          f"{', thrusters' if args.actuation == 'thrusters' else ''}"
+          f"{f', faults: {args.faults_text}' if args.faults_text else ''}, "
+          f"{args.duration:g} s simulated", flush=True)
     print(f"{NAME}: output {out} (ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')})",
           flush=True)
 
