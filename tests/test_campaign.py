@@ -205,6 +205,52 @@ def test_killed_campaign_resumes_without_losing_or_repeating_a_run(tiny, tmp_pat
     assert RowStore(out).read() == rows
 
 
+#: six one-run tasks of a few seconds each: SIGINT after the first row leaves most to run
+SIX_TASKS = """\
+name: six
+cases: [{case: case1, duration_s: 300}]
+controllers: [pid]
+seeds: 6
+batch_size: 1
+"""
+
+
+@pytest.mark.parametrize("workers", ["--serial", "--workers=2"])
+def test_interrupted_campaign_ends_in_one_line_and_keeps_its_rows(tmp_path, workers):
+    """SIGINT ends a campaign started with SIGINT ignored (a background job, as in CI).
+
+    It exits 130 with one line naming the kept runs, every finished row file stays, and the
+    same command resumes (fails without dps_common.cli.interrupt_on_signals: the campaign
+    then ignores the signal and runs to the end).
+    """
+    from dps_tools.campaign import RowStore
+    f = tmp_path / "six.yaml"
+    f.write_text(SIX_TASKS)
+    out = tmp_path / "interrupted"
+
+    def ignore_sigint():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    proc = subprocess.Popen([sys.executable, "-m", "dps_tools.campaign", str(f), "--out",
+                             str(out), workers, "--no-analysis"], env=_env(),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=ignore_sigint)
+    deadline = time.monotonic() + 300
+    while not _row_files(out) and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    kept = RowStore(out).read()
+    if proc.returncode == 0:
+        pytest.fail(f"the campaign ran on to the end through SIGINT ({len(kept)} rows)")
+    assert proc.returncode == 130, err[-2000:]
+    lines = err.strip().splitlines()
+    assert lines[-1].startswith(f"campaign: interrupted; the {len(kept)} finished run(s) are "
+                                f"kept"), err[-2000:]
+    assert 1 <= len(kept) < 6
+    res = _campaign(f, "--out", out, "--serial", "--no-analysis")
+    assert res.returncode == 0 and f"{len(kept)} already done" in res.stdout, res.stderr
+
+
 # ------------------------------------------------------------------------------- analysis
 def _row(key, controller, seed, fluct, sea="s", yaw=None):
     m = {"response_time_s": {"mean": None}, "fluctuation_m": {"mean": fluct},

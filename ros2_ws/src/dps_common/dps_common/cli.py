@@ -1,7 +1,8 @@
-"""Command-line helpers shared by the suite's tools (pure): one-line usage errors."""
+"""Command-line helpers shared by the suite's tools (pure): one-line usage errors, signals."""
 import argparse
+import signal
 
-__all__ = ["UsageError", "OneLineParser"]
+__all__ = ["UsageError", "OneLineParser", "interrupt_on_signals"]
 
 
 class UsageError(Exception):
@@ -14,3 +15,18 @@ class OneLineParser(argparse.ArgumentParser):
     def error(self, message):
         """Raise the parse error as a UsageError (the caller prints one line)."""
         raise UsageError(message)
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def interrupt_on_signals():
+    """Make SIGINT and SIGTERM raise KeyboardInterrupt in the main thread.
+
+    SIGINT explicitly too: a process started in the background by a non-interactive shell
+    (``tool ... &`` in a script, CI) inherits SIGINT ignored, and Python then installs no
+    KeyboardInterrupt for it, so Ctrl-C / ``kill -INT`` did nothing.
+    """
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)

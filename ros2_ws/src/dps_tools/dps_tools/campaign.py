@@ -50,8 +50,10 @@ goes to stdout. At the end dps_tools.campaign_report writes the analysis (result
 summary.md, distributions.png, paired statistics, worst cases with the command that
 reproduces each as a recorded ROS run) and DIR/throughput.json (the measured throughput).
 Bad input: one line on stderr, exit code 2; a failing task: one line naming it, exit 1 (the
-finished rows stay). Killing the campaign's process also ends its LocalCluster's workers
-(their nanny processes follow the parent); an existing cluster keeps running.
+finished rows stay); SIGINT or SIGTERM (also when SIGINT was inherited ignored, a background
+job): one line naming the runs kept, exit 130. Killing the campaign's process also ends its
+LocalCluster's workers (their nanny processes follow the parent); an existing cluster keeps
+running.
 """
 from __future__ import annotations
 
@@ -717,7 +719,8 @@ def run_campaign(campaign, out, workers=2, scheduler=None, serial=False, command
 # ---------------------------------------------------------------------------- command line
 def main(argv=None):
     """Command line (see the module docstring); exit 2 with one line on bad input."""
-    from dps_common.cli import OneLineParser, UsageError
+    from dps_common.cli import OneLineParser, UsageError, interrupt_on_signals
+    interrupt_on_signals()   # Ctrl-C / kill -INT / kill: also when started in the background
     ap = OneLineParser(prog=NAME, description=__doc__.splitlines()[0])
     ap.add_argument("file")
     ap.add_argument("--out", required=True)
@@ -725,6 +728,7 @@ def main(argv=None):
     ap.add_argument("--scheduler")
     ap.add_argument("--serial", action="store_true")
     ap.add_argument("--no-analysis", action="store_true", dest="no_analysis")
+    out = None
     try:
         args = ap.parse_args(sys.argv[1:] if argv is None else argv)
         if not args.workers.isdigit() or int(args.workers) < 1:
@@ -750,6 +754,11 @@ def main(argv=None):
         print(f"{NAME}: {exc}; the rows finished so far are kept (run again to resume)",
               file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        kept = len(RowStore(out).read()) if out is not None and (out / "rows").is_dir() else 0
+        print(f"{NAME}: interrupted; the {kept} finished run(s) are kept in {out} (the same "
+              f"command resumes)", file=sys.stderr)
+        return 130
     return 0
 
 

@@ -34,7 +34,7 @@ import sys
 import time
 
 from dps_tools.bag import BagError, one_line, open_bag, resolve_topic
-from dps_common.cli import OneLineParser, UsageError
+from dps_common.cli import OneLineParser, UsageError, interrupt_on_signals
 
 NAME = "replay"
 ACK_TIMEOUT_S = 120.0   # longest wait at the end for subscribers to acknowledge everything
@@ -252,10 +252,6 @@ def _publish(pub, msg):
         time.sleep(0.1)
 
 
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
 def main(argv=None):
     """Entry point of replay (exit 0; 2 with one line for bad input; 1 if publishing fails)."""
     argv = list(sys.argv if argv is None else argv)
@@ -264,11 +260,7 @@ def main(argv=None):
         own = remove_ros_args(argv)[1:]
     except ImportError:  # pragma: no cover
         own = argv[1:]
-    # SIGINT explicitly too: a process started in the background by a non-interactive shell
-    # (`replay.sh ... &`, CI) inherits SIGINT ignored, and Python then installs no
-    # KeyboardInterrupt for it: the replay looped on through every Ctrl-C / kill -INT
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
+    interrupt_on_signals()   # also when started with SIGINT ignored (a background job)
     if hasattr(signal, "SIGUSR1"):      # `kill -USR1 PID`: every thread's stack to stderr
         faulthandler.register(signal.SIGUSR1, all_threads=True)
     try:
