@@ -119,11 +119,8 @@ def worst_cases(rows, out, n=3, quantity=None):
             entry = {"quantity": key, "value": value, "key": r["key"],
                      "controller": r["controller"], "case": r["case"], "sea": r["sea"],
                      "uncertainty": r["uncertainty"], "faults": r["faults"],
-                     "seed": r["seed"], "duration_s": r["duration_s"]}
-            try:
-                entry["command"] = reproduce_command(r, out)
-            except ValueError as exc:
-                entry["command"], entry["why_no_command"] = None, str(exc)
+                     "seed": r["seed"], "duration_s": r["duration_s"],
+                     "command": reproduce_command(r, out)}
             cases.append(entry)
     return cases
 
@@ -189,7 +186,7 @@ def summary_markdown(name, rows, stats, pairs, worst, rate=None):
     lines += ["", "## Worst cases and the commands that reproduce them (recorded ROS runs)",
               ""]
     for w in worst:
-        cmd = shlex.join(w["command"]) if w["command"] else w["why_no_command"]
+        cmd = shlex.join(w["command"])
         lines.append(f"- {labels[w['quantity']]} = {_fmt(w['value'])}: {w['controller']}, "
                      f"{w['case']}, sea {w['sea']}, u = {w['uncertainty']:g}, faults "
                      f"{w['faults']}, seed {w['seed']}: `{cmd}`")

@@ -65,8 +65,6 @@ def core_results(case, controllers, seeds, n_steps=None, raw_steps=False, observ
     ``observer``: "off" (the true state), "on" (sensors and observer, measurement
     "observer", results under "<controller>+observer") or "both".
     """
-    if int(case) == 3:
-        return core_results_case3(controllers, seeds, n_steps)
     from dps_tools.observed import measurement_kinds   # issue 11
     results, traces = {}, {}
     for name, kind in [(c, k) for c in controllers for k in measurement_kinds(observer)]:
@@ -84,24 +82,6 @@ def core_results(case, controllers, seeds, n_steps=None, raw_steps=False, observ
         traces[label] = (run["t"], run["eta"][0])
         print(f"compare: case {case} {label} ({reference_mode(raw_steps)}): {len(seeds)} "
               f"seed(s) in {wall:.1f} s", flush=True)
-    return results, traces
-
-
-def core_results_case3(controllers, seeds, n_steps=None):
-    """Case 3 in memory: one batched run per controller, scored as its recorded run is."""
-    sc = scenario(3)
-    results, traces = {}, {}
-    for name in controllers:
-        results[name] = []
-        start = time.perf_counter()
-        run = run_core(sc, name, seeds, n_steps=n_steps)
-        wall = time.perf_counter() - start
-        for b, seed in enumerate(seeds):
-            results[name].append(score_core_run(run, b, sc, case=3, controller=name,
-                                                seed=int(seed), reference="model",
-                                                wall_time_s=wall / len(seeds)))
-        traces[name] = (run["t"], run["eta"][0])
-        print(f"compare: case 3 {name}: {len(seeds)} seed(s) in {wall:.1f} s", flush=True)
     return results, traces
 
 
