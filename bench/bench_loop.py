@@ -18,6 +18,7 @@ import threading
 from pathlib import Path
 
 from dps_common.domain import claim_domain, ros_env
+from pingpong import RESEND_S
 
 REPO = Path(__file__).resolve().parents[1]
 INSTALL = REPO / "ros2_ws" / "install"
@@ -56,6 +57,10 @@ def run_floor(n, domain):
     m = re.search(r"PINGPONG_WALL ([0-9.]+)", out)
     if not m:
         raise RuntimeError(f"ping-pong failed: {err[-400:]}")
+    resent = re.search(r"PINGPONG_RESENT ([0-9]+)", out)
+    if resent and int(resent.group(1)):
+        print(f"bench_loop: the floor resent {resent.group(1)} state(s) (a message lost at the "
+              f"start); its time includes {resent.group(1)} x {RESEND_S:g} s", file=sys.stderr)
     return float(m.group(1))
 
 

@@ -5,7 +5,11 @@ Roles (one process each), as in the lockstep loop:
   waypoint:   answers each state with a reference of the same step and, as waypoint_node's
               send_ahead (default) does, one of the next step
   controller: answers each (state, reference) pair with tau (+ tau_wrench, controller/status)
-This is the floor that plant_node + waypoint_node + rafc_node are measured against.
+This is the floor that plant_node + waypoint_node + rafc_node are measured against. As in
+the suite, a message lost at the start (sent before its reader matched) is recovered: the
+plant resends state k after RESEND_S without tau k, the waypoint answers a repeated state
+with its references again, the controller a repeated, answered state with the same tau; the
+plant prints how often it resent (PINGPONG_RESENT), which a measurement should show as 0.
 
 usage: python bench/pingpong.py ROLE N_STEPS
 """
@@ -20,6 +24,8 @@ from rosgraph_msgs.msg import Clock
 
 from dps_common import topics
 from dps_common.node import make_executor
+
+RESEND_S = 1.0   # the plant resends a state unanswered this long (wall s)
 
 
 def main():
@@ -54,23 +60,28 @@ def main():
                 state["done"] = True
                 return
             send()
+            state["sent"] = time.perf_counter()
 
         node.create_subscription(ControlForce, topics.TAU, on_tau, qos_in)
         while pub.get_subscription_count() < 2:
             time.sleep(0.05)  # discovery runs in the middleware threads
-        state["t0"] = time.perf_counter()
+        state["t0"] = state["sent"] = time.perf_counter()
+        state["resent"] = 0
         send()
     elif role == "waypoint":
         pub = node.create_publisher(Reference, topics.REFERENCE, qos)
         ref = Reference()
+        seen, sent = set(), set()
 
         def on_state(m):
-            if m.step == 0:
-                ref.step, ref.header.stamp = 0, m.header.stamp
-                pub.publish(ref)
-            ref.step = m.step + 1
-            topics.stamp_from_seconds(ref.header.stamp, ref.step * 0.1)
-            pub.publish(ref)
+            repeat = m.step in seen
+            seen.add(m.step)
+            for j in (m.step, m.step + 1):     # step k's reference normally went ahead
+                if repeat or j not in sent:
+                    ref.step = j
+                    topics.stamp_from_seconds(ref.header.stamp, j * 0.1)
+                    pub.publish(ref)
+                    sent.add(j)
             state["done"] = m.step >= n
 
         node.create_subscription(VesselState, topics.STATE, on_state, qos_in)
@@ -79,9 +90,13 @@ def main():
         pub_w = node.create_publisher(WrenchStamped, topics.WRENCH, topics.publisher_qos())
         pub_s = node.create_publisher(ControllerStatus, topics.STATUS, qos)
         tau, wrench, status = ControlForce(), WrenchStamped(), ControllerStatus()
+        state["answered"] = False
         pending = {"state": {}, "ref": {}}
 
         def pair(kind, m):
+            if kind == "state" and m.step == tau.step and state["answered"]:
+                pub.publish(tau)                # a repeated state: the same answer
+                return
             pending[kind][m.step] = m
             for k in sorted(set(pending["state"]) & set(pending["ref"])):
                 s = pending["state"].pop(k)
@@ -91,6 +106,7 @@ def main():
                 pub.publish(tau)
                 pub_w.publish(wrench)
                 pub_s.publish(status)
+                state["answered"] = True
                 state["done"] = k >= n
 
         node.create_subscription(VesselState, topics.STATE, lambda m: pair("state", m), qos_in)
@@ -98,9 +114,15 @@ def main():
     executor = make_executor()  # the same executor as the suite's nodes
     executor.add_node(node)
     while not state["done"]:
-        executor.spin_once(timeout_sec=0.5)
+        executor.spin_once(timeout_sec=0.1 if role == "plant" else 0.5)
+        if role == "plant" and not state["done"] and \
+                time.perf_counter() - state["sent"] > RESEND_S:
+            send()
+            state["sent"] = time.perf_counter()
+            state["resent"] += 1
     if role == "plant":
         print(f"PINGPONG_WALL {time.perf_counter() - state['t0']:.6f}", flush=True)
+        print(f"PINGPONG_RESENT {state['resent']}", flush=True)
     node.destroy_node()
     rclpy.shutdown()
 
