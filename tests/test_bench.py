@@ -4,6 +4,8 @@ scripts/bench.sh is never run by the tests; this keeps its scripts from rotting 
 they use changes (the ping-pong floor once called a QoS helper that no longer existed).
 """
 import json
+import os
+import signal
 import subprocess
 import sys
 
@@ -13,14 +15,26 @@ from rosutil import REPO, fresh_domain, require_ros, ros_env
 
 
 def _bench(script, *args, timeout=600):
+    """Run a benchmark in a session of its own; a timeout kills it with every node it started.
+
+    (Killing only the benchmark left its node processes running in a released domain, where
+    a later test could pick them up.)
+    """
     env = ros_env(fresh_domain())
     env["PYTHONOPTIMIZE"] = "1"
-    res = subprocess.run([sys.executable, str(REPO / "bench" / script), *args], env=env,
-                         capture_output=True, text=True, timeout=timeout)
-    assert res.returncode == 0, res.stderr[-1500:]
-    rows = [json.loads(line.split(" ", 1)[1]) for line in res.stdout.splitlines()
+    proc = subprocess.Popen([sys.executable, str(REPO / "bench" / script), *args], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        out, err = proc.communicate()
+        pytest.fail(f"{script} did not finish in {timeout} s: {err[-1500:]}")
+    assert proc.returncode == 0, err[-1500:]
+    rows = [json.loads(line.split(" ", 1)[1]) for line in out.splitlines()
             if line.startswith("BENCH_JSON ")]
-    assert rows, res.stdout[-1500:]
+    assert rows, out[-1500:]
     return rows
 
 
