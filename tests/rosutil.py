@@ -24,15 +24,40 @@ def require_ros():
 _claim = None
 
 
+def _kill_leftovers(domain):
+    """Kill and warn about processes still running on `domain` (see fresh_domain)."""
+    import signal
+    import warnings
+    from dps_common.domain import processes_on_domains
+    pids = processes_on_domains().get(domain, [])
+    if not pids:
+        return
+    names = []
+    for pid in pids:
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as f:
+                cmdline = f.read().replace(b"\0", b" ").decode(errors="replace")
+            names.append(f"{pid} {cmdline[:120]}")
+            os.kill(pid, signal.SIGKILL)
+        except OSError:
+            pass
+    warnings.warn(f"process(es) left running on ROS domain {domain} by an earlier test, "
+                  f"killed: {'; '.join(names)}")
+
+
 def fresh_domain():
     """Claim and return a ROS_DOMAIN_ID of our own for one multi-process test, never the session's.
 
     Claimed through dps_common.domain (no other run on this machine uses it). The claim is
-    held until the next call; tests end their processes before they return.
+    held until the next call; tests end their processes before they return. A process still
+    running on the previous domain at the next call is a leak of the test before: it is
+    killed and named in a warning (pytest's warnings summary), so it can neither answer a later
+    test's messages nor go unnoticed.
     """
     global _claim
     from dps_common.domain import claim_domain
     if _claim is not None:
+        _kill_leftovers(_claim.domain)
         _claim.release()
     session = int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
     _claim = claim_domain(exclude=(session,))

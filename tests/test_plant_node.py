@@ -81,7 +81,10 @@ def test_lockstep_one_step_per_command_and_bit_for_bit_with_core():
         rc, out, err = finish(proc)
     assert rc == 0, err[-800:]
     states = echo.first_of_each_step()
-    assert [m.step for m in states] == list(range(n + 1)), "one step per ControlForce"
+    arrived = [m.step for m in echo.states]
+    assert [m.step for m in states] == list(range(n + 1)), (
+        f"one step per ControlForce: states arrived for steps {arrived[:40]} ...; "
+        f"plant log: {err[-1500:]}")
     resent = [m.step for m in echo.states[len(states):]]
     assert len(echo.states) == len(states) + len(resent)
     eta = np.array([m.eta for m in states])
