@@ -29,20 +29,26 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export ROS_STATIC_PEERS=""
 unset ROS_LOCALHOST_ONLY
 # Our own domain, so concurrent runs cannot see each other: claim a free one in 1..100 by
-# holding an flock on /tmp/dps-ros-domains/<id>.lock for this shell's lifetime (the same
-# files dps_common.domain uses for the tests). An exported ROS_DOMAIN_ID is used as is.
+# holding an flock on /tmp/dps-ros-domains/<id>.lock (DPS_DOMAIN_LOCK_DIR overrides the
+# directory) for this shell's lifetime (the files dps_common.domain uses for the tests),
+# skipping a domain a live process was started on (a node left running by a killed run
+# would answer ours). An exported ROS_DOMAIN_ID is used as is.
 if [ -z "${ROS_DOMAIN_ID:-}" ]; then
-  mkdir -p /tmp/dps-ros-domains
+  _dps_locks="${DPS_DOMAIN_LOCK_DIR:-/tmp/dps-ros-domains}"
+  mkdir -p "$_dps_locks"
   for _dps_d in $(shuf -i 1-100); do
-    exec {_dps_fd}>>"/tmp/dps-ros-domains/$_dps_d.lock"
-    if flock -n "$_dps_fd"; then export ROS_DOMAIN_ID=$_dps_d; break; fi
+    exec {_dps_fd}>>"$_dps_locks/$_dps_d.lock"
+    if flock -n "$_dps_fd" \
+        && ! grep -qsxz "ROS_DOMAIN_ID=$_dps_d" /proc/[0-9]*/environ; then
+      export ROS_DOMAIN_ID=$_dps_d; break
+    fi
     exec {_dps_fd}>&-
   done
   if [ -z "${ROS_DOMAIN_ID:-}" ]; then
-    echo "env.sh: no free ROS_DOMAIN_ID in 1..100 (see /tmp/dps-ros-domains)" >&2
+    echo "env.sh: no free ROS_DOMAIN_ID in 1..100 (see $_dps_locks)" >&2
     return 1 2>/dev/null || exit 1
   fi
-  unset _dps_d _dps_fd
+  unset _dps_d _dps_fd _dps_locks
 fi
 export PYTHONUNBUFFERED=1
 unset _dps_repo _dps_nounset

@@ -4,9 +4,13 @@ import random
 import subprocess
 import sys
 
+from pathlib import Path
+
 import pytest
 
 from dps_common import domain as dom
+
+ENV_SH = Path(__file__).resolve().parents[1] / "scripts" / "env.sh"
 
 
 @pytest.fixture
@@ -60,3 +64,31 @@ def test_processes_on_domains_reads_each_environment(tmp_path):
         (tmp_path / str(pid) / "environ").write_bytes(environ)
     (tmp_path / "self").mkdir()
     assert dom.processes_on_domains(proc=str(tmp_path)) == {42: [11], 7: [12]}
+
+
+def test_env_sh_skips_held_domains_and_domains_in_use(lock_dir):
+    """scripts/env.sh claims the same way: with all but a and b held and a process on a, b."""
+    a, b = _two_idle_domains()
+    held = []
+    while True:                 # every other domain held (or in use by a process already)
+        try:
+            held.append(dom.claim_domain(exclude=(a, b)))
+        except RuntimeError:
+            break
+    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
+    env["DPS_DOMAIN_LOCK_DIR"] = str(lock_dir)
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"],
+                               env=dict(env, ROS_DOMAIN_ID=str(a)))
+    try:
+        got = set()
+        for _ in range(8):
+            res = subprocess.run(["bash", "-c", f". {ENV_SH} >/dev/null && echo $ROS_DOMAIN_ID"],
+                                 env=env, capture_output=True, text=True, timeout=60)
+            assert res.returncode == 0, res.stderr
+            got.add(int(res.stdout.split()[-1]))
+        assert got == {b}, f"env.sh claimed domain {a}, on which pid {sleeper.pid} runs"
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+        for claim in held:
+            claim.release()
