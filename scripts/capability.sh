@@ -13,9 +13,10 @@
 #   scripts/capability.sh --level3 [--out DIR] [--controller rafc] [--step-deg 10]
 #                         [--duration S] [--workers N] [--thrusters FILE]
 # DP capability Level 3 (time domain, dps_tools.dnv_level3, Dask LocalCluster): writes
-# DIR/level3.json, DIR/level3.png and DIR/level1_level3.png (default DIR:
-# runs/capability_level3). docs/capability/ is made with
-#   scripts/capability.sh --level3 --step-deg 30 --out docs/capability
+# DIR/level3.json, level3.md, level3.png and level1_level3.png (default DIR:
+# runs/capability_level3); finished directions are kept in DIR/level3_directions/, so an
+# interrupted run resumes with the same command. docs/capability/level3.* were made with
+#   scripts/capability.sh --level3 --step-deg 10 --out runs/l3_10   (then copied)
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 DPS_SETUP_QUIET=1 "$here/setup.sh"

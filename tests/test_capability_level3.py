@@ -273,3 +273,109 @@ def test_markdown_tables_carry_the_result(short_result):
     assert cells[3] == f"{held['max_excursion_m']:.2f} m, {held['max_heading_error_deg']:.2f} deg"
     assert cells[4] == f"{up['max_excursion_m']:.2f} m, {up['max_heading_error_deg']:.2f} deg"
     assert cells[5] == row["failure"]["name"] and cells[9] == "2 + 2"
+
+
+# ------------------------------------------------------------------ keep and resume
+def _fake_direction(calls):
+    """Return a direction_level3 stand-in recording its directions (the keep logic only)."""
+    def fake(theta, controller, criteria, table, thrusters_file, environment):
+        calls.append(theta)
+        run = {"dp_number": 1, "held": True, "steps": 10, "wall_s": 0.5}
+        chain = {"dp_number": 1 + int(theta) % 3, "runs": [run], "held_run": run,
+                 "not_held_run": None}
+        return {"theta_deg": theta, "level1": {"intact": 1, "failure": 1},
+                "intact": chain, "failure": {"thruster": 4, **chain}}
+    return fake
+
+
+def test_level3_keeps_each_direction_and_resumes_only_the_missing(tmp_path, monkeypatch):
+    from dps_tools import dnv_level3
+    calls = []
+    monkeypatch.setattr(dnv_level3, "direction_level3", _fake_direction(calls))
+    keep = tmp_path / "keep"
+    kw = dict(controller="rafc", criteria=SHORT, step_deg=90, serial=True, table=TABLE,
+              progress=False, keep_dir=keep)
+    first = level3(**kw)
+    assert calls == [0.0, 90.0, 180.0, 270.0]
+    assert sorted(p.name for p in keep.iterdir()) == [
+        "theta_0.json", "theta_180.json", "theta_270.json", "theta_90.json"]
+    (keep / "theta_180.json").unlink()                       # interrupted before it
+    (keep / "theta_90.json").write_text("{not json")          # or while writing it
+    del calls[:]
+    again = level3(**kw)
+    assert calls == [90.0, 180.0], "kept directions must be reused, the others run"
+    assert again["cost"]["directions_reused"] == 2
+    assert json.dumps(again["directions"]) == json.dumps(first["directions"])
+    assert again["summary"] == first["summary"]
+    del calls[:]
+    assert level3(**kw)["cost"]["directions_reused"] == 4 and calls == []
+    level3(**{**kw, "controller": "pid"})                   # another key: everything again
+    assert calls == [0.0, 90.0, 180.0, 270.0]
+    level3(**{**kw, "criteria": replace(SHORT, radius_m=4.0)})
+    assert len(calls) == 8
+
+
+def test_a_kept_real_direction_gives_the_same_result(short_result, tmp_path, monkeypatch):
+    """A real row survives the JSON keep: the resumed result equals the fresh one."""
+    from dps_tools import dnv_level3
+    kw = dict(controller="rafc", criteria=SHORT, step_deg=360, serial=True, table=TABLE,
+              environment=BIG, progress=False)
+    (row,) = short_result["directions"]
+    key = dnv_level3.direction_key(0.0, "rafc", SHORT, TABLE, "", BIG)
+    dnv_level3._keep(tmp_path, 0.0, key, row)
+
+    def must_not_run(*args):
+        raise AssertionError("a kept direction was run again")
+    monkeypatch.setattr(dnv_level3, "direction_level3", must_not_run)
+    resumed = level3(keep_dir=tmp_path, **kw)
+    for k in ("directions", "summary"):
+        assert json.dumps(resumed[k]) == json.dumps(short_result[k]), k
+    assert resumed["cost"]["runs"] == short_result["cost"]["runs"]
+
+
+def test_interrupted_level3_ends_in_one_line_and_keeps_its_directions(tmp_path):
+    """SIGINT (started with SIGINT ignored, as a background job) ends Level 3 with exit 130.
+
+    One line names the kept directions; they are in DIR/level3_directions and a later call
+    with the same options reuses them (fails without interrupt_on_signals: the signal is
+    then ignored and the run goes on to the end).
+    """
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from conftest import SRC
+    out = tmp_path / "l3"
+    keep = out / capability.KEEP_DIR
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(
+        [str(SRC / p) for p in ("dps_common", "dps_sim", "dps_control", "dps_tools")]
+        + [env.get("PYTHONPATH", "")])
+
+    def ignore_sigint():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    proc = subprocess.Popen([sys.executable, "-m", "dps_tools.capability", "--level3", "--out",
+                             str(out), "--step-deg", "30", "--duration", "30", "--workers",
+                             "1"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, preexec_fn=ignore_sigint)
+    deadline = time.monotonic() + 600
+    while (not list(keep.glob("theta_*.json")) and proc.poll() is None
+           and time.monotonic() < deadline):
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    kept = sorted(keep.glob("theta_*.json"))
+    if proc.returncode == 0:
+        pytest.fail(f"Level 3 ran on to the end through SIGINT ({len(kept)} kept)")
+    assert proc.returncode == 130, err[-2000:]
+    assert err.strip().splitlines()[-1] == (
+        f"capability: interrupted; {len(kept)} finished direction(s) are kept in {keep} "
+        "(the same command resumes)"), err[-2000:]
+    assert 1 <= len(kept) < 12 and not (out / "level3.json").exists()
+    from dps_tools import dnv_level3
+    criteria = Level3Criteria(duration_s=30.0)
+    for f in kept:
+        theta = float(f.stem.split("_")[1])
+        key = dnv_level3.direction_key(theta, "rafc", criteria, LEVEL1_TABLE, "", None)
+        assert dnv_level3._read_kept(keep, theta, key)["theta_deg"] == theta

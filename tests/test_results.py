@@ -72,3 +72,44 @@ def test_results_rejects_bad_arguments(tmp_path, args, needle):
                          text=True, timeout=300)
     assert res.returncode == 2 and needle in res.stderr and len(res.stderr.splitlines()) == 1
     assert not (tmp_path / "r.md").exists()
+
+
+def test_jobs_in_worker_processes_give_the_serial_result():
+    """run_all with two worker processes (multiprocessing.Pool) equals the serial run."""
+    from dps_tools.results import run_all
+    kw = dict(cases=[1], controllers=["pid", "rafc"], seeds=[0, 1], steps=60)
+    serial, _ = run_all(jobs=1, **kw)
+    pooled, _ = run_all(jobs=2, **kw)
+    assert list(serial) == list(pooled)
+
+    def measured(metrics):              # everything but the wall time the run took
+        return json.dumps({c: [{k: v for k, v in m.items() if k != "wall_time_s"} for m in ms]
+                           for c, ms in metrics.items()})
+    for job in serial:
+        assert measured(serial[job][0]) == measured(pooled[job][0]), job
+
+
+@pytest.mark.parametrize("tool", ["results", "compare"])
+def test_an_interrupt_ends_the_tool_in_one_line(tmp_path, monkeypatch, capsys, tool):
+    """Ctrl-C while simulating: exit 130, one line saying what is kept, nothing written."""
+    import signal
+    from dps_tools import compare, results
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+    old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    out = tmp_path / "out.md"
+    try:
+        if tool == "results":
+            monkeypatch.setattr(results, "run_all", interrupted)
+            rc = results.main(["--out", str(out), "--seeds", "2", "--cache", str(tmp_path)])
+        else:
+            monkeypatch.setattr(compare, "core_results", interrupted)
+            rc = compare.main(["--core", "--out", str(out)])
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+    err = capsys.readouterr().err.strip()
+    assert rc == 130 and len(err.splitlines()) == 1, err
+    assert err.startswith(f"{tool}: interrupted; ") and str(out) in err, err
+    assert not out.exists()

@@ -2,7 +2,8 @@
 import argparse
 import signal
 
-__all__ = ["UsageError", "OneLineParser", "interrupt_on_signals"]
+__all__ = ["UsageError", "OneLineParser", "interrupt_on_signals",
+           "worker_ignores_signals"]
 
 
 class UsageError(Exception):
@@ -30,3 +31,13 @@ def interrupt_on_signals():
     """
     signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
+
+
+def worker_ignores_signals():
+    """Set a worker process up: SIGINT ignored, SIGTERM back to its default (initializer).
+
+    The parent alone handles Ctrl-C (interrupt_on_signals) and ends its pool of workers
+    (SIGTERM) instead of every worker printing its own traceback.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)

@@ -27,7 +27,10 @@ scipy's linear programming (HiGHS); no ROS.
 - ``--level3``: DP capability Level 3 (time-domain runs of the in-memory core with the
   controller, the allocation and the thrusters; dps_tools.dnv_level3) on a Dask
   LocalCluster of ``--workers`` processes, written to DIR/level3.json, DIR/level3.png and
-  DIR/level1_level3.png (both levels on one plot).
+  DIR/level1_level3.png (both levels on one plot). Each finished direction is kept at once
+  in DIR/level3_directions/: an interrupted Level 3 (Ctrl-C, kill) ends with one line and
+  the same command resumes it, running only the directions not kept (same code, options
+  and layout).
 """
 from __future__ import annotations
 
@@ -41,7 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dps_common.cli import OneLineParser, UsageError
+from dps_common.cli import OneLineParser, UsageError, interrupt_on_signals
 from dps_common.marine import DOFS, NC_D, NC_TAU_MAX
 from dps_common.thrusters import load_layout
 from dps_control.allocation import force_polygon
@@ -50,6 +53,8 @@ __all__ = ["extreme_forces", "box_scale", "holding_margin", "mean_load", "failur
            "worst_single_failure"]
 
 _SECTOR_SIDES = 16
+#: Level 3: the directory below --out where finished directions are kept (resume).
+KEEP_DIR = "level3_directions"
 
 
 def _force_columns(layout, available=None):
@@ -259,6 +264,7 @@ def report(layout_file=None, simulate=False, controller="rafc", seed=0, command=
 
 def main(argv=None):
     """Command line (see the module docstring); bad input: one line, exit 2."""
+    interrupt_on_signals()   # Ctrl-C / kill -INT / kill: also when started in the background
     ap = OneLineParser(prog="capability", description=__doc__.splitlines()[0])
     ap.add_argument("--thrusters", default=None, help="layout YAML (default: Northern Clipper)")
     ap.add_argument("--out", help="the report's FILE.md (default: stdout); --level1, "
@@ -291,13 +297,16 @@ def main(argv=None):
         f" {a}" for a in (argv if argv is not None else sys.argv[1:]))
     if args.level3:
         return _main_level3(args, command)
-    if args.level1:
-        return _main_level1(args, command)
     try:
+        if args.level1:
+            return _main_level1(args, command)
         text = report(args.thrusters, args.simulate, args.controller, args.seed, command)
     except ValueError as exc:
         print(f"capability: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("capability: interrupted; nothing written", file=sys.stderr)
+        return 130
     if args.out:
         Path(args.out).write_text(text)
         print(f"capability: wrote {args.out}")
@@ -382,7 +391,15 @@ def _main_level3(args, command):
         return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    result = level3(args.thrusters or "", args.controller, criteria, step, workers)
+    keep = out / KEEP_DIR
+    try:
+        result = level3(args.thrusters or "", args.controller, criteria, step, workers,
+                        keep_dir=keep)
+    except KeyboardInterrupt:
+        kept = len(list(keep.glob("theta_*.json"))) if keep.is_dir() else 0
+        print(f"capability: interrupted; {kept} finished direction(s) are kept in {keep} "
+              "(the same command resumes)", file=sys.stderr)
+        return 130
     lay = load_layout(args.thrusters)
     result["generated"] = {"date": time.strftime("%Y-%m-%d"), "machine": platform.node(),
                            "arch": platform.machine(), "cpus": os.cpu_count(),
@@ -393,11 +410,12 @@ def _main_level3(args, command):
     plot_level3(result, out / "level3.png")
     plot_levels(result, out / "level1_level3.png")
     s, c = result["summary"], result["cost"]
+    reused = f", {c['directions_reused']} direction(s) reused" if c["directions_reused"] else ""
     print(f"capability: wrote {out / 'level3.json'}, level3.md, {out / 'level3.png'} and "
           f"{out / 'level1_level3.png'}: min DP number intact {s['intact_min_dp_number']}, "
           f"worst single failure {s['failure_min_dp_number']} ({c['runs']} runs, "
-          f"{c['wall_s']:.0f} s wall on {c['workers']} worker(s), {c['ms_per_step']} ms per "
-          "vessel-step)")
+          f"{c['wall_s']:.0f} s wall on {c['workers']} worker(s){reused}, {c['ms_per_step']} "
+          "ms per vessel-step)")
     return 0
 
 

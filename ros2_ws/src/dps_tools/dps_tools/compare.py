@@ -161,6 +161,8 @@ def write_outputs(results, traces, case, out, raw_steps=False):
 
 def main(argv=None):
     """Command line (see the module docstring); exit code 2 with one line on bad input."""
+    from dps_common.cli import interrupt_on_signals
+    interrupt_on_signals()   # Ctrl-C / kill -INT / kill: also when started in the background
     ap = argparse.ArgumentParser(prog="compare", description=__doc__.splitlines()[0])
     ap.add_argument("--case", type=int, choices=(1, 2, 3), default=1)
     ap.add_argument("--seeds", type=int, default=1)
@@ -182,19 +184,26 @@ def main(argv=None):
     if args.steps is not None and args.steps < 1:
         print(f"compare: --steps {args.steps}: must be >= 1", file=sys.stderr)
         return 2
-    if args.core:
-        results, traces = core_results(args.case, args.controllers, list(range(args.seeds)),
-                                       args.steps, args.raw_steps, args.observer)
-    else:
-        if not args.runs:
-            print("compare: give --runs DIR ... or --core", file=sys.stderr)
-            return 2
-        try:
+    if not (args.core or args.runs):
+        print("compare: give --runs DIR ... or --core", file=sys.stderr)
+        return 2
+    try:
+        if args.core:
+            results, traces = core_results(args.case, args.controllers,
+                                           list(range(args.seeds)), args.steps,
+                                           args.raw_steps, args.observer)
+        else:
             results, traces = ros_results(args.runs, args.raw_steps)
-        except (OSError, ValueError, KeyError) as exc:
-            print(f"compare: {' '.join(str(exc).split())}", file=sys.stderr)
-            return 2
-    print(write_outputs(results, traces, args.case, Path(args.out), args.raw_steps))
+        print(write_outputs(results, traces, args.case, Path(args.out), args.raw_steps))
+    except (OSError, ValueError, KeyError) as exc:
+        if args.core and not isinstance(exc, OSError):
+            raise
+        print(f"compare: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"compare: interrupted; the tables in {args.out} are not written (recorded runs "
+              "are kept where they are)", file=sys.stderr)
+        return 130
     return 0
 
 

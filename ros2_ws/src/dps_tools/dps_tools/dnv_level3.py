@@ -39,11 +39,20 @@ Method:
   number, then the lowest index); the other five are not run. Its search starts at the
   smaller of its Level 1 number and the intact Level 3 number (with the step up, this
   changes the number of runs, not the result, under the monotone assumption).
+- Keep (``keep_dir``): each finished direction is written at once to
+  ``keep_dir/theta_<deg>.json`` with a key of everything that decides it (code version of the
+  suite's packages, controller, criteria, table, the layout file's text, environment,
+  direction); a later call with the same key reuses it instead of running it again, so an
+  interrupted Level 3 resumes where it stopped and loses no finished direction.
 """
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import json
 import math
 import time
+from pathlib import Path
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -56,7 +65,7 @@ from dps_tools.station import FOOTPRINT_RADIUS_M
 __all__ = ["HEADING_LIMIT_DEG", "DEFAULT_DURATION_S", "SEED", "pm_tp_per_tz", "TP_PER_TZ",
            "Level3Criteria", "check_step", "sea_state", "level3_scenario", "footprint",
            "run_condition", "search_dp_number", "worst_level1_failure", "direction_level3",
-           "level3", "plot_level3", "plot_levels"]
+           "direction_key", "level3", "plot_level3", "plot_levels"]
 
 #: Heading limit of the footprint, deg (our choice: the standard's figure was not found).
 HEADING_LIMIT_DEG = 3.0
@@ -298,13 +307,56 @@ def direction_level3(theta_deg, controller="rafc", criteria=None, table=LEVEL1_T
             "intact": intact, "failure": failure}
 
 
+def direction_key(theta_deg, controller, criteria, table, thrusters_file, environment,
+                  code=None):
+    """Key (16 hex) of one direction's Level 3 result: everything that decides it.
+
+    The code version of the suite's packages (``dps_tools.campaign.code_version``, or
+    ``code``), controller name, criteria, table, the layout file's text, environment and
+    direction.
+    """
+    from dps_common.thrusters import load_layout
+    from dps_tools.campaign import code_version
+    layout = load_layout(thrusters_file or None)
+    what = {"code": code or code_version(), "theta_deg": float(theta_deg),
+            "controller": controller, "criteria": dataclasses.asdict(criteria),
+            "table": [dataclasses.asdict(c) for c in table],
+            "layout": Path(layout.source).read_text(),
+            "environment": repr(environment)}
+    return hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _kept_path(keep_dir, theta):
+    return Path(keep_dir) / f"theta_{theta:g}.json"
+
+
+def _read_kept(keep_dir, theta, key):
+    """Return the kept row of ``theta`` when its key matches, else None."""
+    try:
+        kept = json.loads(_kept_path(keep_dir, theta).read_text())
+    except (OSError, ValueError):
+        return None
+    return kept.get("row") if isinstance(kept, dict) and kept.get("key") == key else None
+
+
+def _keep(keep_dir, theta, key, row):
+    """Write one finished direction (atomically: a temporary file, then a rename)."""
+    path = _kept_path(keep_dir, theta)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps({"key": key, "row": row}, allow_nan=False) + "\n")
+    tmp.replace(path)
+
+
 def level3(thrusters_file="", controller="rafc", criteria=None, step_deg=DIRECTION_STEP_DEG,
            workers=2, scheduler=None, serial=False, table=LEVEL1_TABLE, environment=None,
-           progress=True):
+           progress=True, keep_dir=None):
     """Level 3 result as a JSON-ready dict: every direction as Dask tasks, one per direction.
 
-    ``serial``: in this process instead (no Dask). Summary: the smallest DP number over the
-    directions, intact and with the worst single failure; cost: runs, steps, run walls.
+    ``serial``: in this process instead (no Dask). ``keep_dir``: keep each finished direction
+    there and reuse the kept ones (module docstring; a controller object is never kept).
+    Summary: the smallest DP number over the directions, intact and with the worst single
+    failure; cost: runs, steps, run walls (reused directions included), directions reused.
     """
     from dps_common.thrusters import load_layout
     from dps_control.controllers import CONTROLLERS
@@ -317,27 +369,39 @@ def level3(thrusters_file="", controller="rafc", criteria=None, step_deg=DIRECTI
     thetas = [float(v) for v in directions(check_step(step_deg))]
     layout = load_layout(thrusters_file or None)
     start = time.monotonic()
-    meter = Progress(len(thetas), 0, name="capability", unit="directions") if progress else None
-    rows = []
     args = (controller, criteria, table, thrusters_file, environment)
-    if serial:
-        for theta in thetas:
-            rows.append(direction_level3(theta, *args))
-            if meter:
-                meter.add(1)
-        n_workers = 1
+    keys, rows = {}, []
+    if keep_dir is not None and isinstance(controller, str):
+        from dps_tools.campaign import code_version
+        code = code_version()
+        keys = {th: direction_key(th, *args, code=code) for th in thetas}
+        rows = [r for r in (_read_kept(keep_dir, th, keys[th]) for th in thetas) if r]
+    reused = len(rows)
+    todo = [th for th in thetas if th not in {r["theta_deg"] for r in rows}]
+    meter = (Progress(len(thetas), reused, name="capability", unit="directions")
+             if progress else None)
+
+    def done(row):
+        rows.append(row)
+        if row["theta_deg"] in keys:
+            _keep(keep_dir, row["theta_deg"], keys[row["theta_deg"]], row)
+        if meter:
+            meter.add(1)
+
+    n_workers = 1
+    if serial or not todo:
+        for theta in todo:
+            done(direction_level3(theta, *args))
     else:
         from distributed import as_completed
         with dask_client(workers, scheduler) as client:
             n_workers = len(client.scheduler_info().get("workers", {}))
             futures = [client.submit(direction_level3, theta, *args, pure=False,
                                      key=f"level3-{theta:g}-{time.time_ns()}")
-                       for theta in thetas]
+                       for theta in todo]
             for fut in as_completed(futures):
-                rows.append(fut.result())
+                done(fut.result())
                 fut.release()
-                if meter:
-                    meter.add(1)
     wall = time.monotonic() - start
     rows.sort(key=lambda r: r["theta_deg"])
     wind = {c.dp_number: c.wind_speed for c in table}
@@ -379,6 +443,7 @@ def level3(thrusters_file="", controller="rafc", criteria=None, step_deg=DIRECTI
                     "failure_min_wind_speed_m_s": wind[failure_min]},
         "cost": {"runs": len(all_runs), "steps": steps, "wall_s": round(wall, 1),
                  "workers": n_workers, "run_wall_s": round(run_wall, 1),
+                 "directions_reused": reused,
                  "ms_per_step": round(1e3 * run_wall / steps, 3) if steps else None},
     }
 

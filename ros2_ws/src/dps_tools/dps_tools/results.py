@@ -31,7 +31,6 @@ import platform
 import subprocess
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from dps_control.controllers import CONTROLLERS
@@ -125,8 +124,11 @@ def run_all(cases, controllers, seeds, steps=None, jobs=1, cache=None, code=""):
     out = {(c, m): ({}, {}) for c in cases for m in MODES}
     walls = {}
     if jobs > 1:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            done = list(pool.map(_job, tasks))
+        import multiprocessing
+        from dps_common.cli import worker_ignores_signals
+        # on an interrupt the with block terminates the workers (Pool.__exit__)
+        with multiprocessing.Pool(jobs, initializer=worker_ignores_signals) as pool:
+            done = pool.map(_job, tasks, chunksize=1)
     else:
         done = [_job(t) for t in tasks]
     for case, mode, name, metrics, trace, wall in done:
@@ -258,6 +260,8 @@ def write_results(out: Path, runs, walls, *, cases, controllers, seeds, steps, c
 
 def main(argv=None):
     """Command line (see the module docstring); exit code 2 with one line on bad input."""
+    from dps_common.cli import interrupt_on_signals
+    interrupt_on_signals()   # Ctrl-C / kill -INT / kill: also when started in the background
     ap = argparse.ArgumentParser(prog="results", description=__doc__.splitlines()[0])
     ap.add_argument("--out", required=True, help="the results page, e.g. docs/results.md")
     ap.add_argument("--seeds", type=int, default=10)
@@ -292,8 +296,15 @@ def main(argv=None):
     command = args.command or " ".join(["python -m dps_tools.results", *(argv or sys.argv[1:])])
     seeds = list(range(args.seeds))
     t0 = time.perf_counter()
-    runs, walls = run_all(args.cases, args.controllers, seeds, args.steps, args.jobs,
-                          args.cache, code)
+    try:
+        runs, walls = run_all(args.cases, args.controllers, seeds, args.steps, args.jobs,
+                              args.cache, code)
+    except KeyboardInterrupt:
+        kept = (f"the finished simulations are kept in {args.cache} (the same command "
+                "resumes)" if args.cache and code else "nothing kept (no --cache, or "
+                "uncommitted sources)")
+        print(f"results: interrupted; {out} not written, {kept}", file=sys.stderr)
+        return 130
     text = write_results(out, runs, walls, cases=args.cases, controllers=args.controllers,
                          seeds=seeds, steps=args.steps, command=command, started=started,
                          wall_s=time.perf_counter() - t0, commit=commit,
