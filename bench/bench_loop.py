@@ -3,9 +3,11 @@
 Runs, alternately and `--repeat` times each: (a) bench/pingpong.py's three processes for N
 steps (same topology and message types, no computation), (b) plant_node + waypoint_node +
 rafc_node in lockstep on case 1 with full seas for N steps, (c) the same with the recorder,
-(d) and (e) the same nodes composed in one process and one executor (dps_tools composed).
-Reports wall time per step and the ratio floor / variant (the multi-process suite's
-efficiency against its same-topology floor), and the extrapolated full case 1.
+(d) and (e) the same nodes composed in one process and one executor (dps_tools composed),
+(f) and (g) the recorded runs lean (run_case --lean: without the mirrors odom and tau_wrench,
+neither published nor recorded). Reports wall time per step and the ratio floor / variant
+(the multi-process suite's efficiency against its same-topology floor), and the
+extrapolated full case 1.
 usage: python bench/bench_loop.py [--steps N] [--repeat R]
 """
 import argparse
@@ -89,24 +91,38 @@ def start_ready(cmd, env, marker, timeout=600.0):
     return proc
 
 
-def run_suite(n, domain, record=False):
+def lean_args(lean):
+    """Per node, the extra --ros-args of a lean run (run_case --lean), or none."""
+    from dps_common.topics import ODOM, SUITE_TOPICS, WRENCH
+    if not lean:
+        return {"recorder": [], "rafc": [], "plant": []}
+    kept = ", ".join(f'"{t}"' for t in SUITE_TOPICS if t not in (ODOM, WRENCH))
+    return {"recorder": ["-p", f"topics:=[{kept}]"], "rafc": ["-p", "wrench_every:=0"],
+            "plant": ["-p", "odom_every:=0"]}
+
+
+def run_suite(n, domain, record=False, lean=False):
     """Run plant, waypoint and rafc nodes in lockstep for n steps; return the wall time (s).
 
-    With `record`, a recorder_node records the run too (into a temporary directory).
+    With `record`, a recorder_node records the run too (into a temporary directory);
+    `lean`: without the mirrors odom and tau_wrench (lean_args).
     """
     env = ros_env(domain)
+    extra = lean_args(lean)
     procs, tmp = [], None
     if record:
         tmp = tempfile.mkdtemp(prefix="dps-bench-")
         procs.append(start_ready([exe("dps_tools", "recorder_node"), "--ros-args", "-p",
-                                  f"output:={tmp}/bag"], env, "recorder ready"))
-    procs.append(subprocess.Popen([exe("dps_control", "rafc_node")], env=env,
+                                  f"output:={tmp}/bag", *extra["recorder"]], env,
+                                 "recorder ready"))
+    procs.append(subprocess.Popen([exe("dps_control", "rafc_node"), "--ros-args",
+                                   *extra["rafc"]], env=env,
                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
     procs.append(subprocess.Popen([exe("dps_control", "waypoint_node")], env=env,
                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
     plant = subprocess.Popen([exe("dps_sim", "plant_node"), "--ros-args", "-p",
                               f"duration_s:={n * 0.1}", "-p",
-                              f"wait_for_subscribers:={3 if record else 2}"],
+                              f"wait_for_subscribers:={3 if record else 2}", *extra["plant"]],
                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     _, err = plant.communicate(timeout=7200)
     for p in procs:
@@ -118,16 +134,18 @@ def run_suite(n, domain, record=False):
     return float(m.group(1))
 
 
-def run_composed(n, domain, record=False):
+def run_composed(n, domain, record=False, lean=False):
     """Run the same nodes composed in one process (``composed``); return the plant's wall s."""
     cmd = [exe("dps_tools", "composed")]
+    extra = lean_args(lean)
     tmp = None
     if record:
         tmp = tempfile.mkdtemp(prefix="dps-bench-")
-        cmd += ["--node", "recorder_node", "--ros-args", "-p", f"output:={tmp}/bag"]
-    cmd += ["--node", "rafc_node", "--node", "waypoint_node", "--node", "plant_node",
-            "--ros-args", "-p", f"duration_s:={n * 0.1}", "-p",
-            f"wait_for_subscribers:={3 if record else 2}"]
+        cmd += ["--node", "recorder_node", "--ros-args", "-p", f"output:={tmp}/bag",
+                *extra["recorder"]]
+    cmd += ["--node", "rafc_node", "--ros-args", *extra["rafc"], "--node", "waypoint_node",
+            "--node", "plant_node", "--ros-args", "-p", f"duration_s:={n * 0.1}", "-p",
+            f"wait_for_subscribers:={3 if record else 2}", *extra["plant"]]
     res = subprocess.run(cmd, env=ros_env(domain), capture_output=True, text=True,
                          timeout=7200)
     m = re.search(r"run complete: \d+ steps, t = [0-9.]+ s, wall ([0-9.]+) s",
@@ -143,24 +161,28 @@ def main():
     ap.add_argument("--steps", type=int, default=5000)
     ap.add_argument("--repeat", type=int, default=2)
     args = ap.parse_args()
-    claims = [claim_domain() for _ in range(5)]  # domains no other run on this machine uses
-    floor_d, suite_d, rec_d, comp_d, comp_rec_d = (c.domain for c in claims)
+    claims = [claim_domain() for _ in range(7)]  # domains no other run on this machine uses
+    floor_d, suite_d, rec_d, comp_d, comp_rec_d, lean_d, comp_lean_d = (c.domain for c in claims)
     rows = {"floor": [], "suite": [], "suite+recorder": [], "composed": [],
-            "composed+recorder": []}
+            "composed+recorder": [], "suite+recorder lean": [], "composed+recorder lean": []}
     for r in range(args.repeat):
         rows["floor"].append(run_floor(args.steps, floor_d))
         rows["suite"].append(run_suite(args.steps, suite_d))
         rows["suite+recorder"].append(run_suite(args.steps, rec_d, record=True))
         rows["composed"].append(run_composed(args.steps, comp_d))
         rows["composed+recorder"].append(run_composed(args.steps, comp_rec_d, record=True))
+        rows["suite+recorder lean"].append(run_suite(args.steps, lean_d, record=True,
+                                                     lean=True))
+        rows["composed+recorder lean"].append(run_composed(args.steps, comp_lean_d,
+                                                           record=True, lean=True))
     best = {k: min(v) for k, v in rows.items()}
     n = args.steps
     print(f"ROS loop, {n} lockstep steps (case 1, full seas), best of {args.repeat}:")
     full = 87000
-    print(f"{'variant':<18} {'wall s':>9} {'us/step':>9} {'steps/s':>9} {'floor/variant':>14} "
+    print(f"{'variant':<24} {'wall s':>9} {'us/step':>9} {'steps/s':>9} {'floor/variant':>14} "
           f"{'case 1 s':>9}")
     for k, v in best.items():
-        print(f"{k:<18} {v:9.2f} {1e6 * v / n:9.0f} {n / v:9.0f} {best['floor'] / v:14.2f} "
+        print(f"{k:<24} {v:9.2f} {1e6 * v / n:9.0f} {n / v:9.0f} {best['floor'] / v:14.2f} "
               f"{v * full / n:9.0f}")
     print(f"case 1 s: extrapolated to the full case 1 ({full} steps); goal for composed+recorder"
           f" <= 60 s; multi-process goals: floor/suite >= 0.7, floor/suite+recorder >= 0.55")
@@ -169,7 +191,9 @@ def main():
                                       "efficiency_with_recorder":
                                           best["floor"] / best["suite+recorder"],
                                       "composed_recorded_case1_s":
-                                          best["composed+recorder"] * full / n}))
+                                          best["composed+recorder"] * full / n,
+                                      "composed_recorded_lean_case1_s":
+                                          best["composed+recorder lean"] * full / n}))
 
 
 if __name__ == "__main__":

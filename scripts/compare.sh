@@ -3,7 +3,7 @@
 #
 #   scripts/compare.sh [--case 1|2|3] [--seeds N] [--out DIR] [--core] [--duration S]
 #                      [--controllers "rafc afc fuzzy mcf pid"] [--raw-steps] [--composed]
-#                      [--observer on|both]
+#                      [--observer on|both] [--lean]
 #
 # Default: one recorded ROS run per controller and seed (scripts/run_case.sh, lockstep) in
 # DIR/runs/, then DIR/table.md, DIR/table.json (mean, spread and paired statistics over
@@ -11,6 +11,7 @@
 # instead (same numbers for the same seeds, much faster, nothing recorded). --raw-steps: the
 # paper's mode, raw waypoint steps as the reference (waypoint_node raw_steps:=true).
 # --composed: each ROS run's nodes in one process (run_case.sh --composed; same numbers).
+# --lean: the runs without the mirrors odom and tau_wrench (run_case.sh --lean; same numbers).
 # --case 3: single-failure station keeping with thrusters (RAFC, AFC, PID, ... compared on
 # the failure and thruster metrics with paired statistics over the seeds).
 # --observer on: the controllers on sensors and observer (run_case.sh --observer); both:
@@ -21,6 +22,7 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 die() { echo "compare.sh: $*" >&2; exit 2; }
 case_no=1; seeds=1; out=""; core=0; duration=""; controllers="rafc afc fuzzy mcf pid"; raw=()
 composed=()
+lean=()
 observer=off
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -32,8 +34,9 @@ while [ $# -gt 0 ]; do
     --core) core=1; shift;;
     --raw-steps) raw=(--raw-steps); shift;;
     --composed) composed=(--composed); shift;;
+    --lean) lean=(--lean); shift;;
     --observer) [ $# -ge 2 ] || die "--observer needs on, off or both"; observer="$2"; shift 2;;
-    -h|--help) sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; exit 0;;
+    -h|--help) sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; exit 0;;
     *) die "unknown argument '$1' (see --help)";;
   esac
 done
@@ -64,7 +67,7 @@ for ((s = 0; s < seeds; s++)); do
     if [ "$kind" = observer ]; then d="$out/runs/${c}_observer_seed$s"; extra+=(--observer); fi
     echo "compare.sh: case $case_no, $c, seed $s${extra:+ ${extra[*]}}"
     "$here/run_case.sh" --case "$case_no" --controller "$c" --seed "$s" --out "$d" "${extra[@]}" \
-      "${raw[@]}" "${composed[@]}" \
+      "${raw[@]}" "${composed[@]}" "${lean[@]}" \
       | grep -vE '^run_case: t = |^\|' || { echo "compare.sh: run $c seed $s failed" >&2; exit 1; }
     dirs+=("$d")
    done

@@ -4,7 +4,7 @@
 #   scripts/run_case.sh [--case 1|2|3] [--controller rafc|afc|fuzzy|mcf|pid] [--seed N]
 #                       [--out DIR] [--realtime [FACTOR]] [--duration S] [--params FILE]
 #                       [--raw-steps] [--composed] [--uncertainty U] [--observer]
-#                       [--thrusters [FILE]] [--faults SPECS] [--fail-at S]
+#                       [--thrusters [FILE]] [--faults SPECS] [--fail-at S] [--lean]
 #
 # Starts recorder, controller, waypoint and plant nodes as separate processes (no ros2
 # launch), lockstep by default, waits for them in the ROS graph, shows progress, ends when
@@ -23,11 +23,12 @@
 # --fail-at S (default 1800 s). --thrusters [FILE]: thrusters on case 1 or 2 too (FILE:
 # another layout). --faults 'SPEC; SPEC': the run's faults ('time_s=600 thruster=4
 # mode=zero', 'time_s=900 until_s=960 sensor=gnss mode=dropout'; '' = none), instead of
-# case 3's failure.
+# case 3's failure. --lean: without the mirrors odom and tau_wrench (neither published nor
+# recorded; same trajectories and metrics, two messages fewer per step).
 # The supervisor is dps_tools/run_case.py.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-case "${1:-}" in -h|--help) sed -n '2,27p' "$0" | sed 's/^# \{0,1\}//'; exit 0;; esac
+case "${1:-}" in -h|--help) sed -n '2,29p' "$0" | sed 's/^# \{0,1\}//'; exit 0;; esac
 DPS_SETUP_QUIET=1 "$here/setup.sh"
 # shellcheck disable=SC1091
 . "$here/env.sh"

@@ -205,6 +205,40 @@ def test_composed_run_equals_the_multi_process_run_bit_for_bit(short_run, tmp_pa
     assert a == b
 
 
+def test_lean_run_leaves_out_only_the_mirrors(short_run, tmp_path):
+    """--lean (here composed): no odom or tau_wrench published or recorded, all else equal.
+
+    Every other recorded topic is field for field short_run's (once per stamp, as above) and
+    metrics.json is the same but for the wall time.
+    """
+    from dps_tools.bag import message_counts, read_topic_arrays
+    multi, _ = short_run
+    out = tmp_path / "lean"
+    res = _run_case(out, "--case", "1", "--controller", "rafc", "--seed", str(SEED),
+                    "--duration", str(DURATION), "--composed", "--lean")
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    topics = set(message_counts(out / "bag"))
+    assert topics == set(message_counts(multi / "bag")) - {"/odom", "/tau_wrench"}
+    published = _published(out)
+    assert published["/odom"] == published["/tau_wrench"] == 0, published
+    assert published["/state"] >= int(round(DURATION / 0.1))
+
+    def once_per_stamp(bag, topic):
+        rows = read_topic_arrays(bag, topic.lstrip("/"))
+        stamp = rows.get("stamp_ns", rows.get("clock_ns"))
+        _, first = np.unique(stamp, return_index=True)
+        return {k: v[np.sort(first)] for k, v in rows.items() if k != "log_time"}
+    for topic in topics - {"/path"}:
+        ours, theirs = once_per_stamp(out / "bag", topic), once_per_stamp(multi / "bag", topic)
+        for key in ours:
+            assert np.array_equal(ours[key], theirs[key]), (topic, key)
+    a = json.loads((out / "metrics.json").read_text())
+    b = json.loads((multi / "metrics.json").read_text())
+    for run_specific in ("wall_time_s", "bag"):
+        a.pop(run_specific), b.pop(run_specific)
+    assert a == b
+
+
 def test_composed_failing_node_is_named_and_the_others_stopped(tmp_path):
     params = tmp_path / "bad.yaml"
     params.write_text("rafc_node:\n  ros__parameters:\n    kappa: -1.0\n")

@@ -97,6 +97,29 @@ def test_lockstep_one_step_per_command_and_bit_for_bit_with_core():
     assert "run complete: 300 steps" in err
 
 
+def test_odom_mirror_every_n_steps_and_never_with_zero():
+    """odom_every:=4: odom at the steps 0, 4, 8, ... only; 0: none; state at every step."""
+    from nav_msgs.msg import Odometry
+    n = 30
+    for every, want in ((4, list(range(0, n + 1, 4))), (0, [])):
+        domain = fresh_domain()
+        with RosClient(domain) as ros:
+            echo = Echo(ros, lambda k: (k, TAU))
+            odom = []
+            ros.node.create_subscription(
+                Odometry, "odom", lambda m: odom.append(
+                    round((m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec) / 0.1)), 100)
+            proc = start(_plant_cmd(f"duration_s:={n * 0.1}", "wait_for_subscribers:=1",
+                                    f"odom_every:={every}"), domain)
+            ros.spin_until(lambda: len(echo.first_of_each_step()) >= n + 1, 60, [proc])
+            rc, out, err = finish(proc)
+            ros.spin_until(lambda: False, 0.5)      # what is still queued
+        assert rc == 0, err[-800:]
+        assert [m.step for m in echo.first_of_each_step()] == list(range(n + 1))
+        assert sorted(set(odom)) == want, (every, odom)
+        assert f"'/odom': {len(want)}," in err, err[-400:]     # the count the node logs
+
+
 def test_bad_commands_are_rejected_counted_and_the_previous_tau_held():
     domain = fresh_domain()
     n = 40

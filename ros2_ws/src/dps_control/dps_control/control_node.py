@@ -50,6 +50,9 @@ class ControlNodeSettings:
     hold_time_s: float = setting(1.0, "after a bad state, hold the last command this long, "
                                  "then command zero", "s", min=0.0, max=3600.0, live=True)
     body_frame: str = setting(topics.BODY_FRAME, "frame id of the wrench mirror")
+    wrench_every: int = setting(1, "publish the wrench mirror of tau (tau_wrench) at the "
+                                "steps k with k % wrench_every == 0 (0 = never; `tau` goes "
+                                "out at every step)", min=0, max=1000000, live=True)
     actuation: str = setting("generalized", "generalized: tau acts on the hull (box "
                              "anti-windup); thrusters: a thrust allocation follows and the "
                              "anti-windup uses its attained force (thrusters/allocation)",
@@ -214,11 +217,13 @@ class ControlNode(SuiteNode):
         m.tau_cmd = tau_cmd.tolist()
         m.saturated = [bool(v) for v in sat]
         self.pub_tau.publish(m)
-        w = self.wrench_msg
-        w.header.stamp = state.header.stamp
-        w.wrench.force.x, w.wrench.force.y = float(tau[0]), float(tau[1])
-        w.wrench.torque.z = float(tau[2])
-        self.pub_wrench.publish(w)
+        every = self.settings.wrench_every
+        if every and not state.step % every:
+            w = self.wrench_msg
+            w.header.stamp = state.header.stamp
+            w.wrench.force.x, w.wrench.force.y = float(tau[0]), float(tau[1])
+            w.wrench.torque.z = float(tau[2])
+            self.pub_wrench.publish(w)
         if status is not None:  # after tau: the plant waits for tau, not for the status
             self.publish_status(state, status)
 

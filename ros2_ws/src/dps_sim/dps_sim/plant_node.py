@@ -1,8 +1,8 @@
 """plant_node: the Northern Clipper plant (dps_sim.plant core) on ROS 2.
 
 Publishes `state` (dps_msgs/VesselState) every step, `odom` (nav_msgs/Odometry, frames
-odom_ned / base_link_fsd), `environment/force` and `/clock`; subscribes `tau`
-(dps_msgs/ControlForce).
+odom_ned / base_link_fsd; its mirror, every `odom_every` steps), `environment/force` and
+`/clock`; subscribes `tau` (dps_msgs/ControlForce).
 
 Modes:
 - lockstep (default): step k+1 is integrated only once the ControlForce answering step k
@@ -92,6 +92,9 @@ class PlantNodeSettings:
                                    "time before zero is applied", "s", min=0.0, max=3600.0,
                                    live=True)
     publish_clock: bool = setting(True, "publish /clock with the simulation time")
+    odom_every: int = setting(1, "publish the odom mirror of the state (nav_msgs/Odometry) "
+                              "at every this many-th step (0 = never; `state` goes out at "
+                              "every step)", min=0, max=1000000, live=True)
     progress_interval_s: float = setting(0.0, "log progress (sim time, percent, ETA) every "
                                          "this many simulated seconds (0 = off)", "s",
                                          min=0.0, max=1.0e7, live=True)
@@ -201,7 +204,10 @@ class PlantNode(SuiteNode):
 
     # -- publishing ---------------------------------------------------------------------
     def publish_state(self):
-        """State first (the controller waits for it), then /clock and the odom mirror."""
+        """State first (the controller waits for it), then /clock and the odom mirror.
+
+        The mirror goes out at the steps k with k % odom_every == 0 (never with 0).
+        """
         self.last_sent = time.monotonic()
         k = self.plant.k
         t = k * self.dt
@@ -219,6 +225,9 @@ class PlantNode(SuiteNode):
         if self.pub_clock is not None:
             self.clock_msg.clock = m.header.stamp
             self.pub_clock.publish(self.clock_msg)
+        every = self.settings.odom_every
+        if not every or k % every:
+            return
         o = self.odom_msg
         o.header.stamp = m.header.stamp
         o.pose.pose.position.x, o.pose.pose.position.y = float(eta[0]), float(eta[1])

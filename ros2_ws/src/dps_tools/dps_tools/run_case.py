@@ -3,7 +3,7 @@
     run_case [--case 1|2|3] [--controller rafc|afc|fuzzy|mcf|pid] [--seed N] [--out DIR]
              [--realtime [FACTOR]] [--duration S] [--params FILE] [--raw-steps] [--composed]
              [--uncertainty U] [--observer] [--thrusters [FILE]] [--faults SPECS]
-             [--fail-at S]
+             [--fail-at S] [--lean]
 
 Starts recorder_node, the controller, waypoint_node and plant_node as separate processes
 (no ros2 launch), each logging to DIR/logs/<name>.log. Readiness comes from the ROS graph:
@@ -28,7 +28,9 @@ holds (0 m, 0 m, 20 deg) and fails the worst single thruster (dps_tools.capabili
 Clipper layout, ``--thrusters`` on case 1 or 2 puts the thrusters in their loop too.
 ``--faults`` gives the run's faults (plant_node takes the thruster faults, sensor_node the
 sensor dropouts; on case 3 instead of its failure), so every campaign row has a command
-(dps_tools.campaign_report.reproduce_command). Ctrl-C stops every node, keeps
+(dps_tools.campaign_report.reproduce_command). ``--lean`` leaves out the mirrors odom and
+tau_wrench (plant_node odom_every:=0, the controller wrench_every:=0, not recorded): two
+messages fewer per step, the same trajectories and metrics. Ctrl-C stops every node, keeps
 a complete bag, scores it as partial and exits 130. Bad arguments: one line, exit 2.
 """
 import math
@@ -89,6 +91,10 @@ def parse_args(argv):
     ap.add_argument("--observer", action="store_true",
                     help="sensors (sensor_node) and observer (observer_node) in the loop: "
                          "the controller runs on state_estimate")
+    ap.add_argument("--lean", action="store_true",
+                    help="without the standard-message mirrors odom and tau_wrench (neither "
+                         "published nor recorded): fewer messages per step, the same "
+                         "trajectories and metrics")
     args = ap.parse_args(argv)
     if args.case not in ("1", "2", "3"):
         raise UsageError(f"--case '{args.case}': must be 1, 2 or 3")
@@ -212,7 +218,7 @@ def node_commands(args, out):
     mode = "realtime" if args.rate else "lockstep"
     meta = f"[case={args.case}, controller={args.controller}, seed={args.seed}, mode={mode}" \
            f"{', raw_steps=true' if args.raw_steps else ''}" \
-           f"{', observer=true' if getattr(args, 'observer', False) else ''}]"
+           f"{', observer=true' if args.observer else ''}]"
     uncertainty = args.uncertainty
     if uncertainty is None:
         uncertainty = 0.2 if args.case == 2 else 0.0
@@ -228,10 +234,18 @@ def node_commands(args, out):
         meta = meta[:-1] + ", actuation=thrusters]"
     if faults:
         meta = meta[:-1] + ", faults=" + "; ".join(map(format_fault, faults)) + "]"
+    recorded = []
+    if args.lean:   # the standard-message mirrors of state and tau left out
+        from dps_common.topics import ODOM, SUITE_TOPICS, WRENCH
+        meta = meta[:-1] + ", lean=true]"
+        plant_extra += ["-p", "odom_every:=0"]
+        ctrl_extra += ["-p", "wrench_every:=0"]
+        recorded = ["-p", "topics:=[" + ", ".join(
+            f'"{t}"' for t in SUITE_TOPICS if t not in (ODOM, WRENCH)) + "]"]
     nodes = [
         ("recorder", "recorder_node",
          [executable("dps_tools", "recorder_node"), *ros, "-p", f"output:={out / 'bag'}",
-          "-p", f"custom_data:={meta}"]),
+          "-p", f"custom_data:={meta}", *recorded]),
         ("controller", ctrl,
          [executable("dps_control", ctrl), *ros, "-p", f"controller:={args.controller}",
           *ctrl_extra]),
@@ -246,7 +260,7 @@ def node_commands(args, out):
           "-p", "wait_for_subscribers:=3", *plant_extra]),
     ]
     commands = nodes[:3] + alloc + nodes[3:]
-    if getattr(args, "observer", False):
+    if args.observer:
         from dps_tools.observed import observer_commands
         commands = observer_commands(commands, args, ros, executable,
                                      _fault_parameter(faults, "sensor"))
@@ -439,7 +453,7 @@ def _score(args, out, wall, partial):
     try:
         _, table = score.score_bag(out / "bag", out, args.case, args.controller, args.seed,
                                    wall_time_s=round(wall, 3), partial=partial,
-                                   thrusters_file=getattr(args, "thrusters", None))
+                                   thrusters_file=args.thrusters)
     except (ValueError, OSError) as exc:
         print(f"{NAME}: cannot score the run: {' '.join(str(exc).split())}", file=sys.stderr)
         return False
