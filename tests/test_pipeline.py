@@ -168,32 +168,19 @@ def test_ctrl_c_leaves_a_complete_scoreable_bag(tmp_path):
     assert leftover.stdout.strip() == "", "every node started by run_case is gone"
 
 
-def test_composed_run_equals_the_multi_process_run_bit_for_bit(short_run, tmp_path):
-    """--composed: the same nodes in one process give the same bag content and score.
+def _once_per_stamp(bag, topic):
+    """Return a topic's rows but the receive time, the first of each stamp (resends repeat)."""
+    from dps_tools.bag import read_topic_arrays
+    rows = read_topic_arrays(bag, topic.lstrip("/"))
+    stamp = rows.get("stamp_ns", rows.get("clock_ns"))
+    _, first = np.unique(stamp, return_index=True)
+    return {k: v[np.sort(first)] for k, v in rows.items() if k != "log_time"}
 
-    Every recorded topic with every field but the receive time, and the same metrics.json
-    (but the wall time) as short_run's one-process-per-node run. A lockstep resend (the plant
-    sends state k again after 1 s of wall time without an answer, on a loaded machine) adds an
-    identical copy of a message: rows are compared once per stamp.
-    """
-    from dps_tools.bag import message_counts, read_topic_arrays, verify
-    multi, _ = short_run
-    out = tmp_path / "composed"
-    res = _run_case(out, "--case", "1", "--controller", "rafc", "--seed", str(SEED),
-                    "--duration", str(DURATION), "--composed")
-    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
-    assert sorted(p.name for p in (out / "logs").iterdir()) == ["composed.log"]
-    assert verify(out / "bag")["problems"] == []
-    topics = set(message_counts(out / "bag"))
-    assert topics == set(message_counts(multi / "bag"))
 
-    def once_per_stamp(bag, topic):
-        rows = read_topic_arrays(bag, topic.lstrip("/"))
-        stamp = rows.get("stamp_ns", rows.get("clock_ns"))
-        _, first = np.unique(stamp, return_index=True)
-        return {k: v[np.sort(first)] for k, v in rows.items() if k != "log_time"}
+def _assert_same_run(out, multi, topics):
+    """Both runs' `topics` equal field for field (once per stamp), and their metrics.json."""
     for topic in topics - {"/path"}:   # /path: one latched nav_msgs/Path
-        ours, theirs = once_per_stamp(out / "bag", topic), once_per_stamp(multi / "bag", topic)
+        ours, theirs = _once_per_stamp(out / "bag", topic), _once_per_stamp(multi / "bag", topic)
         assert ours.keys() == theirs.keys(), topic
         assert len(ours["t"]) >= int(round(DURATION / 0.1)), topic
         for key in ours:
@@ -205,13 +192,34 @@ def test_composed_run_equals_the_multi_process_run_bit_for_bit(short_run, tmp_pa
     assert a == b
 
 
+def test_composed_run_equals_the_multi_process_run_bit_for_bit(short_run, tmp_path):
+    """--composed: the same nodes in one process give the same bag content and score.
+
+    Every recorded topic with every field but the receive time, and the same metrics.json
+    (but the wall time) as short_run's one-process-per-node run. A lockstep resend (the plant
+    sends state k again after 1 s of wall time without an answer, on a loaded machine) adds an
+    identical copy of a message: rows are compared once per stamp.
+    """
+    from dps_tools.bag import message_counts, verify
+    multi, _ = short_run
+    out = tmp_path / "composed"
+    res = _run_case(out, "--case", "1", "--controller", "rafc", "--seed", str(SEED),
+                    "--duration", str(DURATION), "--composed")
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    assert sorted(p.name for p in (out / "logs").iterdir()) == ["composed.log"]
+    assert verify(out / "bag")["problems"] == []
+    topics = set(message_counts(out / "bag"))
+    assert topics == set(message_counts(multi / "bag"))
+    _assert_same_run(out, multi, topics)
+
+
 def test_lean_run_leaves_out_only_the_mirrors(short_run, tmp_path):
     """--lean (here composed): no odom or tau_wrench published or recorded, all else equal.
 
     Every other recorded topic is field for field short_run's (once per stamp, as above) and
     metrics.json is the same but for the wall time.
     """
-    from dps_tools.bag import message_counts, read_topic_arrays
+    from dps_tools.bag import message_counts
     multi, _ = short_run
     out = tmp_path / "lean"
     res = _run_case(out, "--case", "1", "--controller", "rafc", "--seed", str(SEED),
@@ -222,21 +230,7 @@ def test_lean_run_leaves_out_only_the_mirrors(short_run, tmp_path):
     published = _published(out)
     assert published["/odom"] == published["/tau_wrench"] == 0, published
     assert published["/state"] >= int(round(DURATION / 0.1))
-
-    def once_per_stamp(bag, topic):
-        rows = read_topic_arrays(bag, topic.lstrip("/"))
-        stamp = rows.get("stamp_ns", rows.get("clock_ns"))
-        _, first = np.unique(stamp, return_index=True)
-        return {k: v[np.sort(first)] for k, v in rows.items() if k != "log_time"}
-    for topic in topics - {"/path"}:
-        ours, theirs = once_per_stamp(out / "bag", topic), once_per_stamp(multi / "bag", topic)
-        for key in ours:
-            assert np.array_equal(ours[key], theirs[key]), (topic, key)
-    a = json.loads((out / "metrics.json").read_text())
-    b = json.loads((multi / "metrics.json").read_text())
-    for run_specific in ("wall_time_s", "bag"):
-        a.pop(run_specific), b.pop(run_specific)
-    assert a == b
+    _assert_same_run(out, multi, topics)
 
 
 def test_composed_failing_node_is_named_and_the_others_stopped(tmp_path):
