@@ -3,7 +3,9 @@
 Measures, in one run, case 1 with full seas: microseconds per step of the whole closed loop
 (plant with environment, reference generator, controller, bookkeeping) for one vessel and
 per vessel-step for a batch, for RAFC and PID; and, as the breakdown of that cost, the plant
-step alone with and without the environment and the controller update alone. The goals of
+step alone with and without the environment, the environment's wave sines alone (4 RK4
+stages x one np.sin of its 6 x n_components argument block) and the controller update
+alone. The goals of
 the fast-lockstep issue are printed beside the figures (one vessel <= 100 us/step, batch 64
 <= 20 us per vessel-step). Each figure is the fastest of ``--repeat`` runs; wall and process
 CPU time both reported. Prints a table and one line ``BENCH_JSON {...}``.
@@ -58,6 +60,24 @@ def plant_us(n, repeat, environment=True):
     return 1e6 * w / n, 1e6 * c / n
 
 
+def sines_us(n, repeat):
+    """Time the sines alone of one plant step, one vessel: (wall, cpu) us per step.
+
+    The environment evaluates its wave loads at the 4 RK4 stages, each one ``np.sin`` of its
+    (6, n_components) argument block (sin and cos of the two transfer arguments and of the
+    phase): the transcendental arithmetic no restructuring of the numpy code removes.
+    """
+    plant = Plant(PlantConfig(), seeds=[1])
+    work = plant.environment._work
+    args, sines = work.args.copy(), work.sines
+
+    def step():
+        for _ in range(4):
+            np.sin(args, out=sines)
+    w, c = timed(step, n, blocks=max(repeat, 1))
+    return 1e6 * w / n, 1e6 * c / n
+
+
 def controller_us(name, n, repeat):
     """Time a controller update alone, one vessel (bench_control.time_updates): (wall, cpu) us."""
     return time_updates(name, 1, n, repeat, cpu=True)
@@ -82,6 +102,7 @@ def main(argv=None):
                                                                args.repeat),
         "plant step, full environment": plant_us(n1, args.repeat),
         "plant step, environment off": plant_us(n1, args.repeat, environment=False),
+        "  of which the wave sines alone": sines_us(n1, args.repeat),
         "rafc update alone": controller_us("rafc", n1, args.repeat),
         "pid update alone": controller_us("pid", n1, args.repeat),
     }

@@ -201,8 +201,8 @@ def main(argv=None):
         print(f"compare: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"compare: interrupted; the tables in {args.out} are not written (recorded runs "
-              "are kept where they are)", file=sys.stderr)
+        print(f"compare: interrupted; the tables in {args.out} are not (completely) written; "
+              "recorded runs are kept where they are", file=sys.stderr)
         return 130
     return 0
 

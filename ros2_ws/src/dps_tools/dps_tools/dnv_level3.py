@@ -52,8 +52,8 @@ import hashlib
 import json
 import math
 import time
-from pathlib import Path
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 
