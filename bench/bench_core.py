@@ -102,7 +102,7 @@ def main(argv=None):
                                                                args.repeat),
         "plant step, full environment": plant_us(n1, args.repeat),
         "plant step, environment off": plant_us(n1, args.repeat, environment=False),
-        "  of which the wave sines alone": sines_us(n1, args.repeat),
+        "wave sines alone (4 RK4 stages)": sines_us(n1, args.repeat),
         "rafc update alone": controller_us("rafc", n1, args.repeat),
         "pid update alone": controller_us("pid", n1, args.repeat),
     }
