@@ -1,7 +1,7 @@
 """plant_node: the Northern Clipper plant (dps_sim.plant core) on ROS 2.
 
-Publishes `state` (dps_msgs/VesselState) every step, `odom` (nav_msgs/Odometry, frames
-odom_ned / base_link_fsd; its mirror, every `odom_every` steps), `environment/force` and
+Publishes `state` (dps_msgs/VesselState) every step, `odom` (its nav_msgs/Odometry mirror,
+frames odom_ned / base_link_fsd, every `odom_every` steps), `environment/force` and
 `/clock`; subscribes `tau` (dps_msgs/ControlForce).
 
 Modes:
@@ -93,8 +93,8 @@ class PlantNodeSettings:
                                    live=True)
     publish_clock: bool = setting(True, "publish /clock with the simulation time")
     odom_every: int = setting(1, "publish the odom mirror of the state (nav_msgs/Odometry) "
-                              "at every this many-th step (0 = never; `state` goes out at "
-                              "every step)", min=0, max=1000000, live=True)
+                              "at the steps k with k % odom_every == 0 (0 = never; `state` "
+                              "goes out at every step)", min=0, max=1000000, live=True)
     progress_interval_s: float = setting(0.0, "log progress (sim time, percent, ETA) every "
                                          "this many simulated seconds (0 = off)", "s",
                                          min=0.0, max=1.0e7, live=True)
