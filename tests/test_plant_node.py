@@ -120,6 +120,41 @@ def test_odom_mirror_every_n_steps_and_never_with_zero():
         assert f"'/odom': {len(want)}," in err, err[-400:]     # the count the node logs
 
 
+def test_odom_every_set_live_takes_effect_at_the_next_step_and_a_bad_value_is_refused():
+    """odom_every 2 -> 3 while the plant waits at step 10: odom at 0, 2, .., 10, then 12, 15 .."""
+    from nav_msgs.msg import Odometry
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+    n, hold = 30, 10
+    domain = fresh_domain()
+    with RosClient(domain) as ros:
+        echo = Echo(ros, lambda k: (k, TAU), answer=lambda step: step < hold)
+        odom = []
+        ros.node.create_subscription(
+            Odometry, "odom", lambda m: odom.append(
+                round((m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec) / 0.1)), 100)
+        proc = start(_plant_cmd(f"duration_s:={n * 0.1}", "wait_for_subscribers:=1",
+                                "odom_every:=2", "lockstep_timeout_s:=120"), domain)
+        assert ros.spin_until(lambda: hold in {m.step for m in echo.states}, 60, [proc])
+        client = AsyncParameterClient(ros.node, "plant_node")
+        assert client.wait_for_services(timeout_sec=30)
+        replies = []
+        for value in (-1, 3):
+            future = client.set_parameters([Parameter("odom_every", value=value)])
+            assert ros.spin_until(future.done, 20), "parameter service did not answer"
+            replies.append(future.result().results[0])
+        echo.answer = lambda step: True          # the resent state 10 is answered now
+        ros.spin_until(lambda: len(echo.first_of_each_step()) >= n + 1, 60, [proc])
+        rc, out, err = finish(proc)
+        ros.spin_until(lambda: False, 0.5)
+    assert rc == 0, err[-800:]
+    bad, good = replies
+    assert not bad.successful and "odom_every" in bad.reason and "-1" in bad.reason, bad.reason
+    assert good.successful, good.reason
+    want = list(range(0, hold + 1, 2)) + [k for k in range(hold + 1, n + 1) if k % 3 == 0]
+    assert sorted(set(odom)) == want, odom
+
+
 def test_bad_commands_are_rejected_counted_and_the_previous_tau_held():
     domain = fresh_domain()
     n = 40
