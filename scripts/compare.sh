@@ -16,7 +16,8 @@
 # the failure and thruster metrics with paired statistics over the seeds).
 # --observer on: the controllers on sensors and observer (run_case.sh --observer); both:
 # also on the true state, with the paired comparison in table.md / table.json "observer".
-# DIR defaults to runs/compare_case<N>_<time>.
+# DIR defaults to runs/compare_case<N>_<time>. The same command again with the same DIR
+# resumes: runs it finished are kept, an unfinished one is moved aside and run again.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 die() { echo "compare.sh: $*" >&2; exit 2; }
@@ -36,7 +37,7 @@ while [ $# -gt 0 ]; do
     --composed) composed=(--composed); shift;;
     --lean) lean=(--lean); shift;;
     --observer) [ $# -ge 2 ] || die "--observer needs on, off or both"; observer="$2"; shift 2;;
-    -h|--help) sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; exit 0;;
+    -h|--help) sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'; exit 0;;
     *) die "unknown argument '$1' (see --help)";;
   esac
 done
@@ -56,20 +57,52 @@ if [ "$core" = 1 ]; then
     --controllers $controllers --out "$out" "${steps[@]}" "${raw[@]}" --observer "$observer"
 fi
 dirs=()
+done_mark=compare.done       # in a run directory: the options of the run it finished
+interrupted=0
+interrupted_exit() {
+  echo "compare.sh: interrupted; the runs finished before are kept in $out/runs (the same" \
+    "command resumes)" >&2
+  exit 130
+}
+trap 'interrupted=1' INT TERM
 for ((s = 0; s < seeds; s++)); do
   for c in $controllers; do
    kinds=(true); [ "$observer" = on ] && kinds=(observer)
    [ "$observer" = both ] && kinds=(true observer)
    for kind in "${kinds[@]}"; do
+    if [ "$interrupted" = 1 ]; then interrupted_exit; fi
     d="$out/runs/${c}_seed$s"
     extra=()
     [ -n "$duration" ] && extra=(--duration "$duration")
     if [ "$kind" = observer ]; then d="$out/runs/${c}_observer_seed$s"; extra+=(--observer); fi
-    echo "compare.sh: case $case_no, $c, seed $s${extra:+ ${extra[*]}}"
-    "$here/run_case.sh" --case "$case_no" --controller "$c" --seed "$s" --out "$d" "${extra[@]}" \
-      "${raw[@]}" "${composed[@]}" "${lean[@]}" \
-      | grep -vE '^run_case: t = |^\|' || { echo "compare.sh: run $c seed $s failed" >&2; exit 1; }
+    run=(--case "$case_no" --controller "$c" --seed "$s" "${extra[@]}" "${raw[@]}"
+         "${composed[@]}" "${lean[@]}")
     dirs+=("$d")
+    # a run this command finished before (same options) is kept; anything else there is
+    # moved aside, never deleted
+    if [ -f "$d/$done_mark" ] && [ "$(cat "$d/$done_mark")" = "${run[*]}" ]; then
+      echo "compare.sh: case $case_no, $c, seed $s: finished before, kept ($d)"
+      continue
+    fi
+    if [ -e "$d" ]; then
+      aside="$d.unfinished-$(date +%Y%m%d-%H%M%S)"
+      mv "$d" "$aside"
+      echo "compare.sh: $d held an unfinished or other run: moved to $aside"
+    fi
+    echo "compare.sh: case $case_no, $c, seed $s${extra:+ ${extra[*]}}"
+    # the filter ignores Ctrl-C, so run_case can still print its partial score through it
+    set +e
+    "$here/run_case.sh" --out "$d" "${run[@]}" \
+      | (trap '' INT; exec grep -vE '^run_case: t = |^\|')
+    rc=${PIPESTATUS[0]}
+    set -e
+    if [ "$rc" = 130 ] || [ "$interrupted" = 1 ]; then interrupted_exit; fi
+    if [ "$rc" != 0 ]; then
+      echo "compare.sh: run $c seed $s failed; the runs finished before it are kept in" \
+        "$out/runs (the same command resumes)" >&2
+      exit 1
+    fi
+    printf '%s\n' "${run[*]}" > "$d/$done_mark"
    done
   done
 done

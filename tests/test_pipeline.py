@@ -465,3 +465,44 @@ def test_composed_rejects_bad_arguments_in_one_line(args, needle):
     res = subprocess.run([executable("dps_tools", "composed"), *args], capture_output=True,
                          text=True, timeout=60, env=ros_env(fresh_domain()))
     assert res.returncode == 2 and needle in res.stderr and len(res.stderr.splitlines()) == 1
+
+
+def test_interrupted_compare_resumes_keeping_its_finished_runs(tmp_path):
+    """Ctrl-C in compare.sh: exit 130 and one line; the same command keeps the finished runs.
+
+    The first seed's run finished (compare.done) is kept as it is by the second call; the
+    run that was interrupted is moved aside (not deleted) and run again.
+    """
+    import time
+    env = ros_env(fresh_domain())
+    out = tmp_path / "cmp"
+    cmd = [COMPARE, "--case", "1", "--seeds", "2", "--duration", "60", "--controllers",
+           "pid", "--out", str(out)]
+    first = out / "runs" / "pid_seed0"
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    deadline = time.monotonic() + 300
+    while not (first / "compare.done").exists() and proc.poll() is None \
+            and time.monotonic() < deadline:
+        time.sleep(0.05)
+    while not (out / "runs" / "pid_seed1" / "logs").is_dir() and proc.poll() is None \
+            and time.monotonic() < deadline:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)           # Ctrl-C: the whole foreground group
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err[-1500:]
+    assert err.strip().splitlines()[-1] == (
+        f"compare.sh: interrupted; the runs finished before are kept in {out}/runs (the same "
+        "command resumes)"), err[-1500:]
+    kept_bag = (first / "bag" / "metadata.yaml").stat().st_mtime_ns
+    res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stdout[-1500:] + res.stderr[-1500:]
+    assert "case 1, pid, seed 0: finished before, kept" in res.stdout, res.stdout
+    assert (first / "bag" / "metadata.yaml").stat().st_mtime_ns == kept_bag
+    aside = [p.name for p in (out / "runs").iterdir() if ".unfinished-" in p.name]
+    assert len(aside) == 1 and aside[0].startswith("pid_seed1.unfinished-"), aside
+    table = json.loads((out / "table.json").read_text())
+    assert table["controllers"]["pid"]["n_seeds"] == 2
+    again = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0 and again.stdout.count("finished before, kept") == 2
+    assert json.loads((out / "table.json").read_text()) == table
