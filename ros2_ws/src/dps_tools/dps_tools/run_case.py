@@ -216,9 +216,10 @@ def node_commands(args, out):
     if args.params:
         ros += ["--params-file", args.params]
     mode = "realtime" if args.rate else "lockstep"
-    meta = f"[case={args.case}, controller={args.controller}, seed={args.seed}, mode={mode}" \
-           f"{', raw_steps=true' if args.raw_steps else ''}" \
-           f"{', observer=true' if args.observer else ''}]"
+    # the bag's custom_data: what the run is
+    tags = [f"case={args.case}", f"controller={args.controller}", f"seed={args.seed}",
+            f"mode={mode}"] + (["raw_steps=true"] if args.raw_steps else []) \
+        + (["observer=true"] if args.observer else [])
     uncertainty = args.uncertainty
     if uncertainty is None:
         uncertainty = 0.2 if args.case == 2 else 0.0
@@ -231,13 +232,13 @@ def node_commands(args, out):
         ctrl_extra = ["-p", "actuation:=thrusters"]
         alloc = [("allocator", "thrust_allocator",
                   [executable("dps_control", "thrust_allocator"), *ros, *layout])]
-        meta = meta[:-1] + ", actuation=thrusters]"
+        tags.append("actuation=thrusters")
     if faults:
-        meta = meta[:-1] + ", faults=" + "; ".join(map(format_fault, faults)) + "]"
+        tags.append("faults=" + "; ".join(map(format_fault, faults)))
     recorded = []
     if args.lean:   # the standard-message mirrors of state and tau left out
         from dps_common.topics import ODOM, SUITE_TOPICS, WRENCH
-        meta = meta[:-1] + ", lean=true]"
+        tags.append("lean=true")
         plant_extra += ["-p", "odom_every:=0"]
         ctrl_extra += ["-p", "wrench_every:=0"]
         recorded = ["-p", "topics:=[" + ", ".join(
@@ -245,7 +246,7 @@ def node_commands(args, out):
     nodes = [
         ("recorder", "recorder_node",
          [executable("dps_tools", "recorder_node"), *ros, "-p", f"output:={out / 'bag'}",
-          "-p", f"custom_data:={meta}", *recorded]),
+          "-p", f"custom_data:=[{', '.join(tags)}]", *recorded]),
         ("controller", ctrl,
          [executable("dps_control", ctrl), *ros, "-p", f"controller:={args.controller}",
           *ctrl_extra]),
