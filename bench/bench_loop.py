@@ -92,13 +92,11 @@ def start_ready(cmd, env, marker, timeout=600.0):
 
 
 def lean_args(lean):
-    """Per node, the extra --ros-args of a lean run (run_case --lean), or none."""
-    from dps_common.topics import ODOM, SUITE_TOPICS, WRENCH
+    """Per node, the extra --ros-args of a lean run (run_case.lean_arguments), or none."""
     if not lean:
-        return {"recorder": [], "rafc": [], "plant": []}
-    kept = ", ".join(f'"{t}"' for t in SUITE_TOPICS if t not in (ODOM, WRENCH))
-    return {"recorder": ["-p", f"topics:=[{kept}]"], "rafc": ["-p", "wrench_every:=0"],
-            "plant": ["-p", "odom_every:=0"]}
+        return {"recorder": [], "controller": [], "plant": []}
+    from dps_tools.run_case import lean_arguments
+    return lean_arguments()
 
 
 def run_suite(n, domain, record=False, lean=False):
@@ -116,7 +114,7 @@ def run_suite(n, domain, record=False, lean=False):
                                   f"output:={tmp}/bag", *extra["recorder"]], env,
                                  "recorder ready"))
     procs.append(subprocess.Popen([exe("dps_control", "rafc_node"), "--ros-args",
-                                   *extra["rafc"]], env=env,
+                                   *extra["controller"]], env=env,
                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
     procs.append(subprocess.Popen([exe("dps_control", "waypoint_node")], env=env,
                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
@@ -143,7 +141,7 @@ def run_composed(n, domain, record=False, lean=False):
         tmp = tempfile.mkdtemp(prefix="dps-bench-")
         cmd += ["--node", "recorder_node", "--ros-args", "-p", f"output:={tmp}/bag",
                 *extra["recorder"]]
-    cmd += ["--node", "rafc_node", "--ros-args", *extra["rafc"], "--node", "waypoint_node",
+    cmd += ["--node", "rafc_node", "--ros-args", *extra["controller"], "--node", "waypoint_node",
             "--node", "plant_node", "--ros-args", "-p", f"duration_s:={n * 0.1}", "-p",
             f"wait_for_subscribers:={3 if record else 2}", *extra["plant"]]
     res = subprocess.run(cmd, env=ros_env(domain), capture_output=True, text=True,

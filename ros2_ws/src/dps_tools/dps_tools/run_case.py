@@ -210,6 +210,18 @@ def _fault_parameter(faults, kind):
         if mine else []
 
 
+def lean_arguments():
+    """Per node, the extra arguments of a lean run: the mirrors odom and tau_wrench left out.
+
+    {"plant": odom_every:=0, "controller": wrench_every:=0, "recorder": every suite topic
+    but the two}; also what bench/bench_loop.py runs its lean variants with.
+    """
+    from dps_common.topics import ODOM, SUITE_TOPICS, WRENCH
+    kept = ", ".join(f'"{t}"' for t in SUITE_TOPICS if t not in (ODOM, WRENCH))
+    return {"plant": ["-p", "odom_every:=0"], "controller": ["-p", "wrench_every:=0"],
+            "recorder": ["-p", f"topics:=[{kept}]"]}
+
+
 def node_commands(args, out):
     """[(label, ROS node name, command)] of the run, in start order (the plant last)."""
     ros = ["--ros-args", "--log-level", "info"]
@@ -236,13 +248,12 @@ def node_commands(args, out):
     if faults:
         tags.append("faults=" + "; ".join(map(format_fault, faults)))
     recorded = []
-    if args.lean:   # the standard-message mirrors of state and tau left out
-        from dps_common.topics import ODOM, SUITE_TOPICS, WRENCH
+    if args.lean:
+        lean = lean_arguments()
         tags.append("lean=true")
-        plant_extra += ["-p", "odom_every:=0"]
-        ctrl_extra += ["-p", "wrench_every:=0"]
-        recorded = ["-p", "topics:=[" + ", ".join(
-            f'"{t}"' for t in SUITE_TOPICS if t not in (ODOM, WRENCH)) + "]"]
+        plant_extra += lean["plant"]
+        ctrl_extra += lean["controller"]
+        recorded = lean["recorder"]
     nodes = [
         ("recorder", "recorder_node",
          [executable("dps_tools", "recorder_node"), *ros, "-p", f"output:={out / 'bag'}",
