@@ -22,6 +22,7 @@ A bad parameter raises ``dps_common.params.ParameterError`` from the constructor
 import os
 import signal
 import sys
+import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -30,6 +31,9 @@ from rclpy.node import Node
 from dps_common import params as _params
 from dps_common.params import ParameterError
 from dps_common.stamps import check_step_stamp
+
+#: close(): the longest wall time a node waits for its readers' acknowledgments, s
+ACK_WAIT_S = 10.0
 
 __all__ = ["SuiteNode", "CountingPublisher", "RunFailed", "make_executor", "run", "run_nodes",
            "say"]
@@ -117,7 +121,20 @@ class SuiteNode(Node):
         self.finish()
 
     def close(self):
-        """Log what this node published ('published: {topic: count, ...}')."""
+        """Wait for the readers' acknowledgments, then log what this node published.
+
+        Every counted (reliable) publisher waits until its matched readers have acknowledged
+        what it sent, at most ACK_WAIT_S in all: a reader that lags behind (a recorder or a
+        user's node on a loaded machine) would otherwise lose the last messages when this
+        process ends. Skipped after a Ctrl-C/SIGTERM shut the context down.
+        """
+        if self.context.ok():
+            from rclpy.duration import Duration
+            deadline = time.monotonic() + ACK_WAIT_S
+            for p in self._counted:
+                left = deadline - time.monotonic()
+                if left <= 0 or not p.publisher.wait_for_all_acked(Duration(seconds=left)):
+                    break
         if self._counted:
             counts = {p.publisher.topic_name: p.count for p in self._counted}
             say(self, f"published: {counts}")

@@ -405,13 +405,18 @@ class Supervisor:
 
     # -- the run
     def wait_ready(self):
-        """Until every node is in the graph; None, or the first node that exited."""
+        """Until every node is in the graph; None, or the first node that exited with an error.
+
+        (A node that exited cleanly is left to follow().)
+        """
         deadline = time.monotonic() + READY_TIMEOUT_S
         shown = None
         while time.monotonic() < deadline and not self.interrupted:
             gone = self.dead()
             if gone is not None:
-                return gone
+                # a clean exit goes to follow(), which knows the run's end: on a loaded
+                # machine a short run can be over before every node was seen in the graph
+                return None if gone[2] == 0 else gone
             missing = self.missing_nodes()
             if not missing:
                 print(f"{NAME}: every node is up (ROS graph); running", flush=True)
