@@ -313,16 +313,24 @@ def test_estimation_metrics_and_thrust_variation_on_known_signals():
 def test_observer_comparison_pairs_seeds_and_gives_the_factor():
     from dps_tools.observed import observer_comparison
 
-    def m(seed, fluct, tv):
+    def m(seed, fluct, tv, offset):
         return {"seed": seed, "fluctuation_m": {"mean": fluct},
+                "settled_offset_m": {"mean": offset},
                 "thrust_variation": {"sum_abs_dtau": tv}}
-    results = {"rafc": [m(0, 1.0, [10.0, 20.0, 30.0]), m(1, 2.0, [12.0, 20.0, 30.0])],
-               "rafc+observer": [m(1, 2.5, [3.0, 5.0, 10.0]), m(0, 1.2, [2.0, 5.0, 10.0])]}
+    results = {"rafc": [m(0, 1.0, [10.0, 20.0, 30.0], -0.001),
+                        m(1, 2.0, [12.0, 20.0, 30.0], 0.0005)],
+               "rafc+observer": [m(1, 2.5, [3.0, 5.0, 10.0], 0.01),
+                                 m(0, 1.2, [2.0, 5.0, 10.0], 0.002)]}
     text, out = observer_comparison(results)
     row = out["rafc"]
     f = row["metrics"]["fluctuation_m"]
     assert f["mean"] == pytest.approx((0.2 + 0.5) / 2) and f["n"] == 2
     assert f["relative"] == pytest.approx(0.35 / 1.5)
+    # a signed offset scattered about zero gets its difference but no relative change
+    o = row["metrics"]["settled_offset_m"]
+    assert o["mean"] == pytest.approx((0.003 + 0.0095) / 2) and o["relative"] is None
+    (line,) = [ln for ln in text.splitlines() if ln.startswith("| settled_offset_m |")]
+    assert line.endswith("| - |")
     assert row["thrust_variation_factor"]["X"]["mean"] == pytest.approx((5.0 + 4.0) / 2)
     assert row["thrust_variation_factor"]["N"]["mean"] == pytest.approx(3.0)
     assert "on the observer vs on the true state" in text

@@ -125,6 +125,8 @@ def add_core_observer_metrics(run, b, metrics):
 #: case metrics compared between a controller on the true state and on the observer
 OBSERVER_KEYS = ("response_time_s", "fluctuation_m", "overshoot_m", "overshoot_waypoint_m",
                  "settled_offset_m", "steady_state_error_m", "yaw_rms_deg")
+#: signed metrics scattered about zero: a change relative to their mean means nothing
+SIGNED_KEYS = ("settled_offset_m",)
 
 
 def _value(m, key):
@@ -155,7 +157,8 @@ def observer_comparison(results):
     ``results``: compare's {name: [metrics per seed]} holding "<c>" and "<c>+observer".
     Returns (markdown, {c: {...}}) or ("", None) when no such pair is there: for every
     case metric of OBSERVER_KEYS the per-seed difference observer - true (mean, 95 %
-    Student-t interval, relative to the true-state mean), the thrust-variation factor
+    Student-t interval, relative to the true-state mean except for the signed
+    SIGNED_KEYS), the thrust-variation factor
     true / observer per DOF (mean and interval over seeds) and the observer's estimation
     errors (whole run, mean over seeds).
     """
@@ -179,7 +182,8 @@ def observer_comparison(results):
             ref = float(np.mean([a for a, _ in pairs]))
             diff["true_mean"] = ref
             diff["observer_mean"] = float(np.mean([b for _, b in pairs]))
-            diff["relative"] = diff["mean"] / ref if ref else None
+            diff["relative"] = (diff["mean"] / ref if ref and key not in SIGNED_KEYS
+                                else None)
             row["metrics"][key] = diff
         for i, dof in enumerate(("X", "Y", "N")):
             f = [true_by[s]["thrust_variation"]["sum_abs_dtau"][i]
