@@ -280,7 +280,8 @@ def main(argv=None):
     ap.add_argument("--controller", default=None,
                     help="--simulate, --level3: the controller (default rafc)")
     ap.add_argument("--seed", type=int, default=None,
-                    help="--simulate: the seed of the seas (default 0; Level 3 uses seed 0)")
+                    help="--simulate: the seed of the seas (default 0; Level 3 takes "
+                         "--realisations instead)")
     ap.add_argument("--level1", action="store_true",
                     help="DNV-ST-0111 Level 1 capability to --out DIR (level1.json/.png)")
     ap.add_argument("--direction-step", type=float, default=None,
