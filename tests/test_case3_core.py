@@ -111,3 +111,20 @@ def test_station_metrics_on_a_hand_made_run():
     assert th["thrust_variation_N"]["per_thruster"] == [0.0, 100.0]
     want = np.mean([0.5 ** 1.5 + (0.25 ** 1.5 if k < 4 else 0.0) for k in range(10)])
     assert th["power_proxy"] == pytest.approx(want)
+
+
+def test_metrics_md_separates_its_blocks_so_no_line_joins_a_table():
+    from dps_tools.score import metrics_markdown, score_core_run
+    sc = _short(fail_at=2.0)
+    run = run_core(sc, "pid", [0], n_steps=40)
+    metrics = score_core_run(run, 0, sc, case=3, controller="pid", seed=0)
+    text = metrics_markdown(metrics, "case 3, pid, seed 0")
+    assert "| failed thruster |" in text and "Thrust variation sum |d tau|" in text
+    lines = text.split("\n")
+    for above, line in zip(lines, lines[1:]):
+        # a table row may only be followed by another row or a blank line (GitHub markdown
+        # reads a plain line right under a table as one more row)
+        if above.startswith("|"):
+            assert line == "" or line.startswith("|"), (above, line)
+        if line.startswith("|") and not above.startswith("|"):
+            assert above == "", (above, line)

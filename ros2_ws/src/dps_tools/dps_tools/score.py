@@ -248,15 +248,23 @@ def score_bag(bag, out_dir=None, case=None, controller=None, seed=None, wall_tim
     out.mkdir(parents=True, exist_ok=True)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, allow_nan=False) + "\n")
     title = f"case {case}, {controller}, seed {seed}" + (" (partial run)" if partial else "")
-    table = f"# Metrics: {title}\n\n" + markdown_table(metrics, paper=paper)
-    if "failure" in metrics:
-        table += "\n\n" + failure_table(metrics)
-    from dps_tools.estimation import estimation_markdown   # issue 11
-    table += estimation_markdown(metrics)
+    table = metrics_markdown(metrics, title, paper)
     (out / "metrics.md").write_text(table + "\n")
     if plots:
         write_plots(run, out, metrics)
     return metrics, table
+
+
+def metrics_markdown(metrics, title, paper=None):
+    """metrics.md of a run: the metrics table, the failure table, the observer's; blocks
+    separated by blank lines (a line right under a table would be read as one of its rows).
+    """
+    from dps_tools.estimation import estimation_markdown   # issue 11
+    blocks = [f"# Metrics: {title}", markdown_table(metrics, paper=paper).strip("\n")]
+    if "failure" in metrics:
+        blocks.append(failure_table(metrics))
+    blocks.append(estimation_markdown(metrics).strip("\n"))
+    return "\n\n".join(b for b in blocks if b)
 
 
 def failure_table(metrics):
