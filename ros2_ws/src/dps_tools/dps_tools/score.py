@@ -256,8 +256,9 @@ def score_bag(bag, out_dir=None, case=None, controller=None, seed=None, wall_tim
 
 
 def metrics_markdown(metrics, title, paper=None):
-    """metrics.md of a run: the metrics table, the failure table, the observer's; blocks
-    separated by blank lines (a line right under a table would be read as one of its rows).
+    """Return metrics.md of a run: the metrics, failure and observer blocks.
+
+    The blocks are separated by blank lines: a line right under a table reads as a row.
     """
     from dps_tools.estimation import estimation_markdown   # issue 11
     blocks = [f"# Metrics: {title}", markdown_table(metrics, paper=paper).strip("\n")]
