@@ -100,6 +100,10 @@ BAD = [
      "cases[0]: unknown key 'duration'"),
     ("cases: [case1]\ncontrollers: [rafc]\nseeds: 1\nbatch_size: 0\n", "batch_size: 0"),
     ("cases: [case1]\ncontrolers: [rafc]\nseeds: 1\n", "unknown key 'controlers'"),
+    ("cases: [{case: case3, duration_s: 600}]\ncontrollers: [rafc]\nseeds: 1\n"
+     "faults: [[{time_s: 1800, thruster: 4, mode: zero}]]\n",
+     "faults[0]: 'time_s=1800.0 thruster=4 mode=zero': time_s at or after the end of case "
+     "case3 (600 s), it would never act"),
     ("cases: [case1\n", "not valid YAML (line 2)"),
 ]
 

@@ -289,6 +289,9 @@ def _fault_sets(where, entries, cases):
                     _fail(at, f"{format_fault(f)!r}: case {case.case} with measurement "
                               f"{case.measurement!r} and actuation {case.actuation!r} models "
                               f"no {f.target[0]} faults")
+                if f.time_s >= case.duration_s:
+                    _fail(at, f"{format_fault(f)!r}: time_s at or after the end of case "
+                              f"{case.case} ({case.duration_s:g} s), it would never act")
             if faults:
                 sc = scenario(case.case, measurement=case.measurement,
                               actuation=case.actuation, faults=faults)

@@ -130,6 +130,7 @@ def parse_args(argv):
     args.seed = int(args.seed)
     args.duration = (_positive(args.duration, "--duration") if args.duration is not None
                      else float(case_duration(f"case{args.case}")))
+    _check_fault_times(args)
     args.rate = _positive(args.realtime, "--realtime") if args.realtime is not None else None
     if args.uncertainty is not None:
         try:
@@ -145,6 +146,22 @@ def parse_args(argv):
             raise UsageError(f"--params '{args.params}': no such file")
         args.params = str(Path(args.params).resolve())
     return args
+
+
+def _check_fault_times(args):
+    """Refuse a --fail-at or --faults time at or after the run's end: it would never act.
+
+    Case 3's own failure (1800 s) in a run cut short by --duration is the user's choice and
+    stays allowed.
+    """
+    from dps_common.faults import format_fault
+    if args.fail_at is not None and args.fail_at >= args.duration:
+        raise UsageError(f"--fail-at '{args.fail_at:g}': at or after the end of the run "
+                         f"({args.duration:g} s), the failure would never happen")
+    for f in args.faults or ():
+        if f.time_s >= args.duration:
+            raise UsageError(f"--faults '{format_fault(f)}': time_s at or after the end of "
+                             f"the run ({args.duration:g} s), the fault would never happen")
 
 
 def _faults(args):
