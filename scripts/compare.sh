@@ -44,9 +44,17 @@ done
 case "$case_no" in 1|2|3) ;; *) die "--case '$case_no': must be 1, 2 or 3";; esac
 case "$observer" in off|on|both) ;; *) die "--observer '$observer': must be on, off or both";; esac
 [[ "$seeds" =~ ^[1-9][0-9]*$ ]] || die "--seeds '$seeds': must be a positive integer"
+[ -n "${controllers// /}" ] || die "--controllers '': give at least one controller"
+if [ -n "$duration" ]; then
+  [[ "$duration" =~ ^[0-9]*[.]?[0-9]+$ ]] && [[ ! "$duration" =~ ^[0.]+$ ]] \
+    || die "--duration '$duration': must be a positive number of seconds"
+fi
 DPS_SETUP_QUIET=1 "$here/setup.sh"
 # shellcheck disable=SC1091
 . "$here/env.sh"
+# the controller names, before any run starts (one line and exit 2 on a bad one)
+# shellcheck disable=SC2086
+python -m dps_tools.compare --check --controllers $controllers || exit 2
 [ -n "$out" ] || out="$DPS_REPO/runs/compare_case${case_no}_$(date +%Y%m%d-%H%M%S)"
 mkdir -p "$out"
 if [ "$core" = 1 ]; then

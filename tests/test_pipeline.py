@@ -359,6 +359,23 @@ def test_realtime_run_case_ends_and_scores(tmp_path):
 COMPARE = str(REPO / "scripts" / "compare.sh")
 
 
+@pytest.mark.parametrize("args, needle", [
+    (["--controllers", "rafc lqr"], "--controllers 'lqr': must be one of"),
+    (["--controllers", " "], "--controllers '': give at least one"),
+    (["--duration", "-1"], "--duration '-1'"),
+    (["--core", "--duration", "soon"], "--duration 'soon'"),
+    (["--seeds", "0"], "--seeds '0'"),
+    (["--observer", "maybe"], "--observer 'maybe'"),
+])
+def test_compare_rejects_bad_arguments_before_any_run(tmp_path, args, needle):
+    res = subprocess.run([COMPARE, *args, "--out", str(tmp_path / "c")],
+                         env=ros_env(fresh_domain()), capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 2 and needle in res.stderr, res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert not (tmp_path / "c" / "runs").exists(), "no run was started"
+
+
 def test_compare_core_and_ros_give_tables_beside_the_paper(tmp_path):
     env = ros_env(fresh_domain())
     tables = {}

@@ -175,15 +175,21 @@ def main(argv=None):
                     help="core: the controllers on sensors and observer (on), on the true "
                          "state (off) or both, paired")
     ap.add_argument("--runs", nargs="*", default=[])
-    ap.add_argument("--out", required=True)
+    ap.add_argument("--out")
+    ap.add_argument("--check", action="store_true",
+                    help="only check the arguments (scripts/compare.sh before its runs)")
     args = ap.parse_args(argv)
     bad = [c for c in args.controllers if c not in CONTROLLERS]
-    if bad or args.seeds < 1:
-        print(f"compare: bad --controllers {bad} or --seeds {args.seeds}", file=sys.stderr)
+    problem = (f"--controllers '{bad[0]}': must be one of {', '.join(CONTROLLERS)}" if bad
+               else f"--seeds {args.seeds}: must be >= 1" if args.seeds < 1
+               else f"--steps {args.steps}: must be >= 1"
+               if args.steps is not None and args.steps < 1
+               else "--out DIR is required" if not (args.out or args.check) else None)
+    if problem:
+        print(f"compare: {problem}", file=sys.stderr)
         return 2
-    if args.steps is not None and args.steps < 1:
-        print(f"compare: --steps {args.steps}: must be >= 1", file=sys.stderr)
-        return 2
+    if args.check:
+        return 0
     if not (args.core or args.runs):
         print("compare: give --runs DIR ... or --core", file=sys.stderr)
         return 2
