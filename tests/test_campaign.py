@@ -129,6 +129,30 @@ def test_command_line_refuses_a_bad_file_with_one_line_and_exit_2(tmp_path):
     assert not (tmp_path / "out" / "rows").exists()
 
 
+def test_a_scheduler_that_cannot_be_reached_is_one_line_and_exit_2(tiny, tmp_path,
+                                                                    monkeypatch):
+    """A bad or unreachable scheduler address ends in one line naming it.
+
+    The CLI with a malformed address; dask_client with Client raising OSError, as
+    distributed does after its connect timeout.
+    """
+    f, _ = tiny
+    res = _campaign(f, "--out", tmp_path / "out", "--scheduler", "notaurl::x")
+    assert res.returncode == 2, res.stderr
+    (line,) = res.stderr.strip().splitlines()
+    assert line.startswith("campaign: --scheduler 'notaurl::x': cannot connect"), line
+    import distributed
+    from dps_tools.campaign import CampaignError, dask_client
+
+    def refuse(address, timeout):
+        raise OSError(f"Timed out trying to connect to {address} after {timeout} s")
+    monkeypatch.setattr(distributed, "Client", refuse)
+    with pytest.raises(CampaignError, match=r"--scheduler 'tcp://127.0.0.1:1': cannot "
+                                            r"connect \(Timed out"):
+        with dask_client(2, "tcp://127.0.0.1:1"):
+            pass
+
+
 def test_expansion_is_the_full_product_and_keys_follow_parameters_and_code(tmp_path):
     from dps_tools.campaign import expand, load_campaign, plan_tasks
     f = tmp_path / "c.yaml"

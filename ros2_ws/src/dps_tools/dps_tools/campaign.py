@@ -632,7 +632,11 @@ def dask_client(workers=2, scheduler=None):
     import logging
     cluster = None
     if scheduler:
-        client = Client(scheduler, timeout=30)
+        try:
+            client = Client(scheduler, timeout=30)
+        except (OSError, ValueError, TypeError) as exc:
+            raise CampaignError(f"--scheduler '{scheduler}': cannot connect "
+                                f"({' '.join(str(exc).split())})") from None
     else:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                host="127.0.0.1", dashboard_address=None,
