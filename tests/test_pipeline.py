@@ -321,6 +321,17 @@ def _score(*args):
                           capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.parametrize("args, needle", [
+    (["--seed", "x"], "--seed: invalid int value: 'x'"),
+    (["--case", "4"], "--case: invalid choice: 4"),
+    (["--bogus"], "unrecognized arguments: --bogus"),
+])
+def test_scorer_refuses_bad_options_with_one_line(tmp_path, args, needle):
+    res = _score(tmp_path / "bag", *args)
+    assert res.returncode == 2 and needle in res.stderr, res.stderr
+    assert res.stderr.strip().splitlines() == [res.stderr.strip()], "one line"
+
+
 def test_scorer_refuses_missing_truncated_and_incomplete_bags(short_run, tmp_path):
     out, _ = short_run
     res = _score(tmp_path / "nope")

@@ -20,7 +20,6 @@ Case 3 (single-failure station keeping with thrusters): table.md/table.json hold
 failure and thruster metrics per controller (CASE3_KEYS) and their paired statistics
 (dps_tools.metrics.paired_differences), and overlay.png.
 """
-import argparse
 import json
 import sys
 import time
@@ -161,9 +160,9 @@ def write_outputs(results, traces, case, out, raw_steps=False):
 
 def main(argv=None):
     """Command line (see the module docstring); exit code 2 with one line on bad input."""
-    from dps_common.cli import interrupt_on_signals
+    from dps_common.cli import OneLineParser, UsageError, interrupt_on_signals
     interrupt_on_signals()   # Ctrl-C / kill -INT / kill: also when started in the background
-    ap = argparse.ArgumentParser(prog="compare", description=__doc__.splitlines()[0])
+    ap = OneLineParser(prog="compare", description=__doc__.splitlines()[0])
     ap.add_argument("--case", type=int, choices=(1, 2, 3), default=1)
     ap.add_argument("--seeds", type=int, default=1)
     ap.add_argument("--controllers", nargs="+", default=list(CONTROLLERS))
@@ -178,7 +177,11 @@ def main(argv=None):
     ap.add_argument("--out")
     ap.add_argument("--check", action="store_true",
                     help="only check the arguments (scripts/compare.sh before its runs)")
-    args = ap.parse_args(argv)
+    try:
+        args = ap.parse_args(argv)
+    except UsageError as exc:
+        print(f"compare: {exc}", file=sys.stderr)
+        return 2
     bad = [c for c in args.controllers if c not in CONTROLLERS]
     problem = (f"--controllers '{bad[0]}': must be one of {', '.join(CONTROLLERS)}" if bad
                else f"--seeds {args.seeds}: must be >= 1" if args.seeds < 1

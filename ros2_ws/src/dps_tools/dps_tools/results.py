@@ -22,7 +22,6 @@ Nothing in it is typed by hand: rerun the command to refresh it.
 """
 from __future__ import annotations
 
-import argparse
 import datetime as _dt
 import json
 import os
@@ -260,9 +259,9 @@ def write_results(out: Path, runs, walls, *, cases, controllers, seeds, steps, c
 
 def main(argv=None):
     """Command line (see the module docstring); exit code 2 with one line on bad input."""
-    from dps_common.cli import interrupt_on_signals
+    from dps_common.cli import OneLineParser, UsageError, interrupt_on_signals
     interrupt_on_signals()   # Ctrl-C / kill -INT / kill: also when started in the background
-    ap = argparse.ArgumentParser(prog="results", description=__doc__.splitlines()[0])
+    ap = OneLineParser(prog="results", description=__doc__.splitlines()[0])
     ap.add_argument("--out", required=True, help="the results page, e.g. docs/results.md")
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--controllers", nargs="+", default=list(CONTROLLERS))
@@ -271,7 +270,11 @@ def main(argv=None):
     ap.add_argument("--jobs", type=int, default=1, help="worker processes")
     ap.add_argument("--command", help="the command line to record (default: this one)")
     ap.add_argument("--cache", help="directory of finished jobs to reuse (same sources)")
-    args = ap.parse_args(argv)
+    try:
+        args = ap.parse_args(argv)
+    except UsageError as exc:
+        print(f"results: {exc}", file=sys.stderr)
+        return 2
     bad = [c for c in args.controllers if c not in CONTROLLERS]
     problems = []
     if bad:
@@ -289,9 +292,8 @@ def main(argv=None):
         print(f"results: {problems[0]}", file=sys.stderr)
         return 2
     out = Path(args.out).resolve()
-    here = Path(__file__).resolve()
-    repo_root = next((p for p in here.parents if (p / ".git").exists()), Path.cwd())
-    commit, code = git_commit(repo_root)
+    from dps_common.cli import repo_dir
+    commit, code = git_commit(repo_dir())
     started = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M")
     command = args.command or " ".join(["python -m dps_tools.results", *(argv or sys.argv[1:])])
     seeds = list(range(args.seeds))

@@ -10,7 +10,6 @@ The path (raw waypoints) comes from the bag's `path` topic; case, controller and
 the options, else from the bag's metadata (custom_data), else from controller/status.
 Bad input (missing/truncated bag, missing topics) gives one line and exit code 2.
 """
-import argparse
 import json
 import sys
 from pathlib import Path
@@ -324,7 +323,8 @@ def write_plots(run, out, metrics=None):
 
 def main(argv=None):
     """Score a bag from the command line; print the table. Bad input: one line, exit 2."""
-    ap = argparse.ArgumentParser(prog="score", description="Score a recorded DPS run.")
+    from dps_common.cli import OneLineParser, UsageError
+    ap = OneLineParser(prog="score", description="Score a recorded DPS run.")
     ap.add_argument("bag")
     ap.add_argument("--out")
     ap.add_argument("--case", type=int, choices=(1, 2, 3))
@@ -335,7 +335,11 @@ def main(argv=None):
     ap.add_argument("--wall-time", type=float, dest="wall_time")
     ap.add_argument("--partial", action="store_true")
     ap.add_argument("--no-plots", action="store_true")
-    args = ap.parse_args(argv)
+    try:
+        args = ap.parse_args(argv)
+    except UsageError as exc:
+        print(f"score: {exc}", file=sys.stderr)
+        return 2
     try:
         _, table = score_bag(args.bag, args.out, args.case, args.controller, args.seed,
                              args.wall_time, args.partial, not args.no_plots,
