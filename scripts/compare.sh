@@ -45,24 +45,21 @@ case "$case_no" in 1|2|3) ;; *) die "--case '$case_no': must be 1, 2 or 3";; esa
 case "$observer" in off|on|both) ;; *) die "--observer '$observer': must be on, off or both";; esac
 [[ "$seeds" =~ ^[1-9][0-9]*$ ]] || die "--seeds '$seeds': must be a positive integer"
 [ -n "${controllers// /}" ] || die "--controllers '': give at least one controller"
-if [ -n "$duration" ]; then
-  [[ "$duration" =~ ^[0-9]*[.]?[0-9]+$ ]] && [[ ! "$duration" =~ ^[0.]+$ ]] \
-    || die "--duration '$duration': must be a positive number of seconds"
-fi
 DPS_SETUP_QUIET=1 "$here/setup.sh"
 # shellcheck disable=SC1091
 . "$here/env.sh"
-# the controller names, before any run starts (one line and exit 2 on a bad one)
+# the controller names and the duration, before any run starts (one line, exit 2)
+span=()
+[ -n "$duration" ] && span=(--duration "$duration")
 # shellcheck disable=SC2086
-python -m dps_tools.compare --check --controllers $controllers || exit 2
+python -m dps_tools.compare --check --case "$case_no" --controllers $controllers "${span[@]}" \
+  || exit 2
 [ -n "$out" ] || out="$DPS_REPO/runs/compare_case${case_no}_$(date +%Y%m%d-%H%M%S)"
 mkdir -p "$out"
 if [ "$core" = 1 ]; then
-  steps=()
-  [ -n "$duration" ] && steps=(--steps "$(python -c "print(int(round(float('$duration') / 0.1)))")")
   # shellcheck disable=SC2086
   exec python -m dps_tools.compare --core --case "$case_no" --seeds "$seeds" \
-    --controllers $controllers --out "$out" "${steps[@]}" "${raw[@]}" --observer "$observer"
+    --controllers $controllers --out "$out" "${span[@]}" "${raw[@]}" --observer "$observer"
 fi
 dirs=()
 done_mark=compare.done       # in a run directory: the options of the run it finished

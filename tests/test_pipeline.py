@@ -387,6 +387,12 @@ def test_compare_rejects_bad_arguments_before_any_run(tmp_path, args, needle):
     assert not (tmp_path / "c" / "runs").exists(), "no run was started"
 
 
+def test_compare_takes_steps_or_duration_not_both(tmp_path, capsys):
+    from dps_tools.compare import main
+    assert main(["--core", "--steps", "5", "--duration", "1", "--out", str(tmp_path)]) == 2
+    assert capsys.readouterr().err.strip() == "compare: --steps and --duration: give one"
+
+
 def test_compare_core_and_ros_give_tables_beside_the_paper(tmp_path):
     env = ros_env(fresh_domain())
     tables = {}

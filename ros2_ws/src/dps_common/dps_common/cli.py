@@ -1,11 +1,12 @@
 """Command-line helpers shared by the suite's tools (pure): one-line usage errors, signals."""
 import argparse
+import math
 import os
 import signal
 from pathlib import Path
 
 __all__ = ["UsageError", "OneLineParser", "interrupt_on_signals",
-           "worker_ignores_signals", "repo_dir"]
+           "worker_ignores_signals", "repo_dir", "positive_number"]
 
 
 def repo_dir():
@@ -15,6 +16,17 @@ def repo_dir():
 
 class UsageError(Exception):
     """Bad command line (the tool prints one line and exits 2)."""
+
+
+def positive_number(text, what):
+    """Return ``text`` as a finite float > 0; UsageError naming ``what`` and the value."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise UsageError(f"{what} '{text}': must be a positive number") from None
+    if not (math.isfinite(v) and v > 0):
+        raise UsageError(f"{what} '{text}': must be a positive number")
+    return v
 
 
 class OneLineParser(argparse.ArgumentParser):

@@ -160,7 +160,7 @@ def write_outputs(results, traces, case, out, raw_steps=False):
 
 def main(argv=None):
     """Command line (see the module docstring); exit code 2 with one line on bad input."""
-    from dps_common.cli import OneLineParser, UsageError, interrupt_on_signals
+    from dps_common.cli import OneLineParser, UsageError, interrupt_on_signals, positive_number
     interrupt_on_signals()   # Ctrl-C / kill -INT / kill: also when started in the background
     ap = OneLineParser(prog="compare", description=__doc__.splitlines()[0])
     ap.add_argument("--case", type=int, choices=(1, 2, 3), default=1)
@@ -170,6 +170,8 @@ def main(argv=None):
     ap.add_argument("--raw-steps", action="store_true", dest="raw_steps",
                     help="the paper's raw waypoint steps instead of the reference model")
     ap.add_argument("--steps", type=int, help="core: simulate only this many steps")
+    ap.add_argument("--duration", help="core: simulate only this many seconds (the steps of "
+                                       "the case's dt)")
     ap.add_argument("--observer", choices=("off", "on", "both"), default="off",
                     help="core: the controllers on sensors and observer (on), on the true "
                          "state (off) or both, paired")
@@ -179,6 +181,11 @@ def main(argv=None):
                     help="only check the arguments (scripts/compare.sh before its runs)")
     try:
         args = ap.parse_args(argv)
+        if args.duration is not None:
+            if args.steps is not None:
+                raise UsageError("--steps and --duration: give one")
+            args.steps = scenario(args.case, duration_s=positive_number(
+                args.duration, "--duration")).n_steps
     except UsageError as exc:
         print(f"compare: {exc}", file=sys.stderr)
         return 2

@@ -42,7 +42,7 @@ import time
 from pathlib import Path
 
 from dps_common import stamps
-from dps_common.cli import OneLineParser, UsageError, repo_dir
+from dps_common.cli import OneLineParser, UsageError, positive_number, repo_dir
 from dps_common.faults import format_fault
 from dps_control.controllers import CONTROLLERS
 from dps_control.paths import case_duration
@@ -52,16 +52,6 @@ POLL_S = 0.2          # supervisor loop period (wall time)
 READY_TIMEOUT_S = 120.0
 STOP_GRACE_S = 15.0   # after SIGINT, before SIGKILL
 END_GRACE_S = 60.0    # a node ended cleanly: how long the plant may take to end too
-
-
-def _positive(text, what):
-    try:
-        v = float(text)
-    except ValueError:
-        raise UsageError(f"{what} '{text}': must be a positive number") from None
-    if not (math.isfinite(v) and v > 0):
-        raise UsageError(f"{what} '{text}': must be a positive number")
-    return v
 
 
 def parse_args(argv):
@@ -128,10 +118,10 @@ def parse_args(argv):
     if not args.seed.isdigit():
         raise UsageError(f"--seed '{args.seed}': must be a non-negative integer")
     args.seed = int(args.seed)
-    args.duration = (_positive(args.duration, "--duration") if args.duration is not None
+    args.duration = (positive_number(args.duration, "--duration") if args.duration is not None
                      else float(case_duration(f"case{args.case}")))
     _check_fault_times(args)
-    args.rate = _positive(args.realtime, "--realtime") if args.realtime is not None else None
+    args.rate = positive_number(args.realtime, "--realtime") if args.realtime is not None else None
     if args.uncertainty is not None:
         try:
             u = float(args.uncertainty)
