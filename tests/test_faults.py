@@ -45,3 +45,14 @@ def test_bad_entries_are_refused_with_one_line(entry, needle):
         faults_from_list([entry])
     assert needle in str(exc.value) and "faults[0]" in str(exc.value)
     assert "\n" not in str(exc.value)
+
+
+def test_after_end_names_the_first_fault_that_would_never_act():
+    from dps_common.faults import after_end
+    faults = faults_from_list(["time_s=10 thruster=1 mode=zero",
+                               "time_s=60 until_s=70 sensor=gnss mode=dropout",
+                               "time_s=90 thruster=2 mode=stuck"])
+    assert after_end(faults, 100.0) is None
+    assert after_end(faults, 60.0) == faults[1]       # at the end counts: it never acts
+    assert after_end(faults, 5.0) == faults[0]
+    assert after_end((), 0.0) is None

@@ -25,7 +25,7 @@ from typing import Iterable, Mapping, Sequence
 
 __all__ = ["Fault", "FaultError", "THRUSTER_MODES", "SENSOR_MODES", "fault_from_mapping",
            "faults_from_list", "parse_fault", "format_fault", "active", "thruster_faults",
-           "sensor_faults", "check_targets"]
+           "sensor_faults", "check_targets", "after_end"]
 
 THRUSTER_MODES = ("zero", "stuck")
 SENSOR_MODES = ("dropout",)
@@ -167,3 +167,8 @@ def check_targets(faults: Sequence[Fault], thrusters: int | None = None,
         if sensors is not None and f.sensor is not None and f.sensor not in sensors:
             raise ValueError(f"fault {format_fault(f)!r}: unknown sensor {f.sensor!r}; the "
                              f"sensors are {', '.join(sensors)}")
+
+
+def after_end(faults: Sequence[Fault], end_s: float) -> Fault | None:
+    """Return the first fault that starts at or after ``end_s`` (it would never act), or None."""
+    return next((f for f in faults if f.time_s >= end_s), None)

@@ -73,7 +73,7 @@ from pathlib import Path
 import yaml
 
 from dps_common import schema
-from dps_common.faults import FaultError, faults_from_list, format_fault
+from dps_common.faults import FaultError, after_end, faults_from_list, format_fault
 from dps_sim.environment import EnvironmentConfig
 
 NAME = "campaign"
@@ -289,9 +289,10 @@ def _fault_sets(where, entries, cases):
                     _fail(at, f"{format_fault(f)!r}: case {case.case} with measurement "
                               f"{case.measurement!r} and actuation {case.actuation!r} models "
                               f"no {f.target[0]} faults")
-                if f.time_s >= case.duration_s:
-                    _fail(at, f"{format_fault(f)!r}: time_s at or after the end of case "
-                              f"{case.case} ({case.duration_s:g} s), it would never act")
+            late = after_end(faults, case.duration_s)
+            if late is not None:
+                _fail(at, f"{format_fault(late)!r}: time_s at or after the end of case "
+                          f"{case.case} ({case.duration_s:g} s), it would never act")
             if faults:
                 sc = scenario(case.case, measurement=case.measurement,
                               actuation=case.actuation, faults=faults)

@@ -144,14 +144,14 @@ def _check_fault_times(args):
     Case 3's own failure (1800 s) in a run cut short by --duration is the user's choice and
     stays allowed.
     """
-    from dps_common.faults import format_fault
+    from dps_common.faults import after_end
     if args.fail_at is not None and args.fail_at >= args.duration:
         raise UsageError(f"--fail-at '{args.fail_at:g}': at or after the end of the run "
                          f"({args.duration:g} s), the failure would never happen")
-    for f in args.faults or ():
-        if f.time_s >= args.duration:
-            raise UsageError(f"--faults '{format_fault(f)}': time_s at or after the end of "
-                             f"the run ({args.duration:g} s), the fault would never happen")
+    late = after_end(args.faults or (), args.duration)
+    if late is not None:
+        raise UsageError(f"--faults '{format_fault(late)}': time_s at or after the end of "
+                         f"the run ({args.duration:g} s), the fault would never happen")
 
 
 def _faults(args):
