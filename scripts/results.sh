@@ -32,12 +32,8 @@ while [ $# -gt 0 ]; do
 done
 [[ "$seeds" =~ ^[0-9]+$ ]] && [ "$seeds" -ge 2 ] || die "--seeds '$seeds': must be an integer >= 2"
 [[ "$jobs" =~ ^[1-9][0-9]*$ ]] || die "--jobs '$jobs': must be a positive integer"
-steps=()
-if [ -n "$duration" ]; then
-  [[ "$duration" =~ ^[0-9]*[.]?[0-9]+$ ]] && [[ ! "$duration" =~ ^[0.]+$ ]] \
-    || die "--duration '$duration': must be a positive number of seconds"
-  steps=(--steps "$(awk -v d="$duration" 'BEGIN { printf "%d", d / 0.1 + 0.5 }')")
-fi
+span=()
+[ -n "$duration" ] && span=(--duration "$duration")   # checked and converted by results
 DPS_SETUP_QUIET=1 "$here/setup.sh"
 # shellcheck disable=SC1091
 . "$here/env.sh"
@@ -45,4 +41,4 @@ DPS_SETUP_QUIET=1 "$here/setup.sh"
 # shellcheck disable=SC2086
 exec python -m dps_tools.results --out "$out" --seeds "$seeds" --controllers $controllers \
   --cases $cases --jobs "$jobs" --command "$cmd" --cache "$DPS_REPO/runs/results_cache" \
-  "${steps[@]}"
+  "${span[@]}"
