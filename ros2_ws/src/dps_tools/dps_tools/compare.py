@@ -158,9 +158,22 @@ def write_outputs(results, traces, case, out, raw_steps=False):
     return markdown
 
 
+def horizon_steps(steps, duration, case=1):
+    """Return the steps to simulate: ``--steps``, or ``--duration`` S in the case's dt.
+
+    None when neither is given (the whole path); UsageError for a bad duration or both.
+    """
+    from dps_common.cli import UsageError, positive_number
+    if duration is None:
+        return steps
+    if steps is not None:
+        raise UsageError("--steps and --duration: give one")
+    return scenario(case, duration_s=positive_number(duration, "--duration")).n_steps
+
+
 def main(argv=None):
     """Command line (see the module docstring); exit code 2 with one line on bad input."""
-    from dps_common.cli import OneLineParser, UsageError, interrupt_on_signals, positive_number
+    from dps_common.cli import OneLineParser, UsageError, interrupt_on_signals
     interrupt_on_signals()   # Ctrl-C / kill -INT / kill: also when started in the background
     ap = OneLineParser(prog="compare", description=__doc__.splitlines()[0])
     ap.add_argument("--case", type=int, choices=(1, 2, 3), default=1)
@@ -181,11 +194,7 @@ def main(argv=None):
                     help="only check the arguments (scripts/compare.sh before its runs)")
     try:
         args = ap.parse_args(argv)
-        if args.duration is not None:
-            if args.steps is not None:
-                raise UsageError("--steps and --duration: give one")
-            args.steps = scenario(args.case, duration_s=positive_number(
-                args.duration, "--duration")).n_steps
+        args.steps = horizon_steps(args.steps, args.duration, args.case)
     except UsageError as exc:
         print(f"compare: {exc}", file=sys.stderr)
         return 2

@@ -261,7 +261,8 @@ def write_results(out: Path, runs, walls, *, cases, controllers, seeds, steps, c
 
 def main(argv=None):
     """Command line (see the module docstring); exit code 2 with one line on bad input."""
-    from dps_common.cli import OneLineParser, UsageError, interrupt_on_signals, positive_number
+    from dps_common.cli import OneLineParser, UsageError, interrupt_on_signals
+    from dps_tools.compare import horizon_steps
     interrupt_on_signals()   # Ctrl-C / kill -INT / kill: also when started in the background
     ap = OneLineParser(prog="results", description=__doc__.splitlines()[0])
     ap.add_argument("--out", required=True, help="the results page, e.g. docs/results.md")
@@ -276,11 +277,7 @@ def main(argv=None):
     ap.add_argument("--cache", help="directory of finished jobs to reuse (same sources)")
     try:
         args = ap.parse_args(argv)
-        if args.duration is not None:
-            if args.steps is not None:
-                raise UsageError("--steps and --duration: give one")
-            args.steps = scenario(1, duration_s=positive_number(
-                args.duration, "--duration")).n_steps
+        args.steps = horizon_steps(args.steps, args.duration)
     except UsageError as exc:
         print(f"results: {exc}", file=sys.stderr)
         return 2
