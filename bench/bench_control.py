@@ -24,9 +24,11 @@ ROOT = Path(__file__).resolve().parents[1]
 for _pkg in ("dps_control", "dps_common"):
     sys.path.insert(0, str(ROOT / "ros2_ws" / "src" / _pkg))
 
-from dps_common.marine import NC_D, NC_M, NC_TAU_MAX  # noqa: E402
+from dps_common.vessel import default_vessel  # noqa: E402
 from dps_control.controllers import CONTROLLERS, make_controller  # noqa: E402
 from dps_control.reference import ReferenceModel  # noqa: E402
+
+VESSEL = default_vessel()
 
 
 def time_updates(name, batch, n, repeat, cpu=False):
@@ -36,7 +38,7 @@ def time_updates(name, batch, n, repeat, cpu=False):
     the best of `repeat` runs of n updates. ``cpu``: return (wall us, process CPU us).
     """
     rng = np.random.default_rng(0)
-    c = make_controller(name, NC_M, NC_D, NC_TAU_MAX, batch=batch)
+    c = make_controller(name, VESSEL.M, VESSEL.D, VESSEL.tau_max, batch=batch)
     eta = rng.normal(0, [3.0, 3.0, 0.05], (64, batch, 3))
     nu = rng.normal(0, [0.2, 0.2, 0.003], (64, batch, 3))
     eta_d = np.zeros(3)

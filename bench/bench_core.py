@@ -1,4 +1,4 @@
-"""Benchmark of the in-memory closed loop (dps_tools.scenario.run_core) against its goals.
+"""Benchmark of the in-memory closed loop (dps_loop.core.run_core) against its goals.
 
 Measures, in one run, case 1 with full seas: microseconds per step of the whole closed loop
 (plant with environment, reference generator, controller, bookkeeping) for one vessel and
@@ -20,12 +20,12 @@ import platform
 import time
 
 import numpy as np
-
 from bench_control import time_updates
 from bench_sim import TAU, timed
+from dps_loop.core import run_core
+from dps_loop.scenario import scenario
 from dps_sim.environment import EnvironmentConfig
 from dps_sim.plant import Plant, PlantConfig
-from dps_tools.scenario import run_core, scenario
 
 GOAL_SINGLE_US = 100.0
 GOAL_BATCH_US = 20.0

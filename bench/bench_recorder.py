@@ -97,7 +97,7 @@ def scenario(name, domain, workdir, count, rate):
     and the recorder's rates (msg/s), the span (s), the bag size (MB) and the recorder's
     exit code.
     """
-    from dps_tools.bag import bag_summary
+    from dps_bag import bag_summary
     bag = Path(workdir) / name.replace(" ", "_")
     env = ros_env(domain)
     rec = subprocess.Popen([str(RECORDER), "--ros-args", "-p", f"output:={bag}"], env=env,

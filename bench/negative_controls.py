@@ -6,7 +6,7 @@ Case 1 (the first ``--steps`` steps of 0.1 s, default 1500 s: four waypoint step
 seed, identical seas for every law: RAFC intact; the adaptation's sign flipped (positive
 feedback); the adaptation off (a fuzzy PD plus the robust term, no integral action); and
 K = 0 (theta(0) = 0: the PD part removed, to be learned from scratch, leakage toward 0).
-Prints a Markdown table of the empirical L2 gain per DOF (dps_tools.metrics
+Prints a Markdown table of the empirical L2 gain per DOF (dps_eval.metrics
 disturbance_gain) and the mean textbook overshoot, with the date, machine and command;
 docs/departures.md quotes it. tests/test_control_core.py asserts the ranking of the first
 three (the negative control); this script only measures.
@@ -16,12 +16,14 @@ import platform
 import time
 
 import numpy as np
-
 from dps_common.cli import command_line
-from dps_common.marine import NC_D, NC_M, NC_TAU_MAX
+from dps_common.vessel import default_vessel
 from dps_control.controllers import make_controller
-from dps_tools.metrics import compute_metrics
-from dps_tools.scenario import run_core, scenario
+from dps_eval.metrics import compute_metrics
+from dps_loop.core import run_core
+from dps_loop.scenario import scenario
+
+VESSEL = default_vessel()
 
 
 def _scores(run, b, sc, n):
@@ -45,13 +47,13 @@ def main(argv=None):
     args = ap.parse_args(argv)
     sc, n = scenario(1), args.steps
     t0 = time.perf_counter()
-    c = make_controller("rafc", NC_M, NC_D, NC_TAU_MAX, batch=3)
+    c = make_controller("rafc", VESSEL.M, VESSEL.D, VESSEL.tau_max, batch=3)
     g = np.asarray(c.gamma, dtype=float)
     c.gamma = np.stack([g, -g, 0.0 * g])          # (B, 3): broadcast in the update
     run = run_core(sc, c, seeds=[args.seed] * 3, n_steps=n)
     rows = [(name, *_scores(run, b, sc, n)) for b, name in
             enumerate(("intact", "adaptation sign flipped", "adaptation off"))]
-    k0 = make_controller("rafc", NC_M, NC_D, NC_TAU_MAX)
+    k0 = make_controller("rafc", VESSEL.M, VESSEL.D, VESSEL.tau_max)
     k0.theta0 = np.zeros_like(k0.theta0)
     k0.reset()
     run0 = run_core(sc, k0, seeds=[args.seed], n_steps=n)

@@ -16,9 +16,9 @@ import time
 from dataclasses import replace
 
 import numpy as np
-
 from dps_control.observer import ObserverConfig
-from dps_tools.scenario import run_core, scenario
+from dps_loop.core import run_core
+from dps_loop.scenario import scenario
 
 
 def _summary(run, skip, n):

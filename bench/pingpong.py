@@ -19,13 +19,12 @@ import sys
 import time
 
 import rclpy
+from dps_common import topics
+from dps_common.node import make_executor
 from dps_msgs.msg import ControlForce, ControllerStatus, EnvironmentForce, Reference, VesselState
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
-
-from dps_common import topics
-from dps_common.node import make_executor
 
 RESEND_S = 1.0   # the plant resends a state unanswered this long (wall s)
 

@@ -2,7 +2,7 @@
 
     python bench/slow_drift.py [--dp 2 4 6 8] [--seed 0] [--duration 900]
 
-For each DP number's sea (dps_tools.dnv_level3.sea_state: the table's Hs, Tp = 1.4077 Tz,
+For each DP number's sea (dps_studies.dnv_level3.sea_state: the table's Hs, Tp = 1.4077 Tz,
 waves from 90 or 0 deg relative to the bow) it evaluates, at rest at the origin with heading
 0, the drift load (wave loads with the drift minus without) every 0.5 s of ``--duration``
 seconds, with the slowly varying drift (Newman) and with the mean drift, and prints a
@@ -16,11 +16,10 @@ import time
 from dataclasses import replace
 
 import numpy as np
-
 from dps_common.cli import command_line
 from dps_sim.environment import Environment, EnvironmentConfig
-from dps_tools.dnv_capability import LEVEL1_TABLE
-from dps_tools.dnv_level3 import sea_state
+from dps_studies.dnv_capability import LEVEL1_TABLE
+from dps_studies.dnv_level3 import sea_state
 
 
 def drift_series(cfg, seed, times):

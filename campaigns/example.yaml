@@ -2,7 +2,7 @@
 # seas, two sea states, three seeds: 12 runs of the first 700 s of case 1 (the first
 # waypoint step, 300-600 s, is scored). Kept small for a shared 2-core machine; add
 # controllers, seeds, seas (lists expand) and uncertainties (e.g. [0.0, 0.2]) to grow it.
-# The file format is in the docstring of ros2_ws/src/dps_tools/dps_tools/campaign.py.
+# The file format is in the docstring of ros2_ws/src/dps_studies/dps_studies/campaign.py.
 name: example
 cases:
   - {case: case1, duration_s: 700}

@@ -13,7 +13,7 @@
 # and a re-run computes nothing new. Then the analysis: DIR/results.parquet, summary.md,
 # distributions.png, paired.json/png, worst.json with the run_case.sh command reproducing
 # each worst case. DIR defaults to runs/campaign_<name>. File format: see
-# campaigns/example.yaml and the module docstring of dps_tools/campaign.py.
+# campaigns/example.yaml and the module docstring of dps_studies/campaign.py.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 case "${1:-}" in -h|--help|"") awk 'NR > 1 && /^#/ {sub(/^# ?/, ""); print; next} NR > 1 {exit}' "$0"; exit 0;; esac
@@ -36,4 +36,4 @@ if [ "$has_out" = 0 ] && [ -n "$file" ]; then
   name="$(basename "$file")"; name="${name%.*}"
   args+=(--out "$DPS_REPO/runs/campaign_$name")
 fi
-exec python -m dps_tools.campaign "${args[@]}"
+exec python -m dps_studies.campaign_cli "${args[@]}"

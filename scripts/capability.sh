@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Thruster capability of a layout: the attainable force set against the paper's tau box and
-# the worst single failure for case 3 (dps_tools.capability; linear programs, no ROS).
+# the worst single failure for case 3 (dps_studies.capability; linear programs, no ROS).
 #   scripts/capability.sh [--thrusters FILE] [--out FILE.md] [--simulate]
 #                         [--controller rafc] [--seed 0]
 # Default output: stdout. docs/thrusters_capability.md is made with
@@ -8,14 +8,14 @@
 # --simulate adds one in-memory case-3 run per failed thruster (slow: 3600 s each).
 #   scripts/capability.sh --level1 [--out DIR] [--thrusters FILE] [--direction-step 10]
 #                         [--no-wave-drift]
-# DP capability Level 1 in the manner of DNV-ST-0111 (dps_tools.dnv_capability): writes
+# DP capability Level 1 in the manner of DNV-ST-0111 (dps_studies.dnv_capability): writes
 # DIR/level1.json and DIR/level1.png (default DIR: runs/capability_level1); loads: wind,
 # current and mean wave drift (--no-wave-drift: without the drift). docs/capability/
 # is made with  scripts/capability.sh --level1 --out docs/capability
 #   scripts/capability.sh --level3 [--out DIR] [--controller rafc] [--step-deg 10]
 #                         [--duration S] [--workers N] [--thrusters FILE] [--wave-drift]
 #                         [--slow-drift] [--realisations N] [--observer]
-# DP capability Level 3 (time domain, dps_tools.dnv_level3, Dask LocalCluster): writes
+# DP capability Level 3 (time domain, dps_studies.dnv_level3, Dask LocalCluster): writes
 # DIR/level3.json, level3.md, level3.png and level1_level3.png (default DIR:
 # runs/capability_level3); finished directions are kept in DIR/level3_directions/, so an
 # interrupted run resumes with the same command. docs/capability/level3.* were made with
@@ -40,4 +40,4 @@ if [ "$level3" = 1 ] && [ "$has_out" = 0 ]; then
 elif [ "$level1" = 1 ] && [ "$has_out" = 0 ]; then
   args+=(--out "$DPS_REPO/runs/capability_level1")
 fi
-exec python -m dps_tools.capability "${args[@]}"
+exec python -m dps_studies.capability "${args[@]}"

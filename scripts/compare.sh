@@ -52,13 +52,13 @@ DPS_SETUP_QUIET=1 "$here/setup.sh"
 span=()
 [ -n "$duration" ] && span=(--duration "$duration")
 # shellcheck disable=SC2086
-python -m dps_tools.compare --check --case "$case_no" --controllers $controllers "${span[@]}" \
+python -m dps_studies.compare --check --case "$case_no" --controllers $controllers "${span[@]}" \
   || exit 2
 [ -n "$out" ] || out="$DPS_REPO/runs/compare_case${case_no}_$(date +%Y%m%d-%H%M%S)"
 mkdir -p "$out"
 if [ "$core" = 1 ]; then
   # shellcheck disable=SC2086
-  exec python -m dps_tools.compare --core --case "$case_no" --seeds "$seeds" \
+  exec python -m dps_studies.compare --core --case "$case_no" --seeds "$seeds" \
     --controllers $controllers --out "$out" "${span[@]}" "${raw[@]}" --observer "$observer"
 fi
 dirs=()
@@ -111,6 +111,6 @@ for ((s = 0; s < seeds; s++)); do
    done
   done
 done
-python -m dps_tools.compare --case "$case_no" --seeds "$seeds" --runs "${dirs[@]}" --out "$out" \
+python -m dps_studies.compare --case "$case_no" --seeds "$seeds" --runs "${dirs[@]}" --out "$out" \
   "${raw[@]}"
 echo "compare.sh: results in $out"

@@ -42,6 +42,6 @@ DPS_SETUP_QUIET=1 "$here/setup.sh"
 . "$here/env.sh"
 [ -n "$out" ] || out="$DPS_REPO/docs/results.md"
 # shellcheck disable=SC2086
-exec python -m dps_tools.results --out "$out" --seeds "$seeds" --controllers $controllers \
+exec python -m dps_studies.results --out "$out" --seeds "$seeds" --controllers $controllers \
   --cases $cases --jobs "$jobs" --command "$cmd" --cache "$DPS_REPO/runs/results_cache" \
   "${span[@]}"

@@ -8,4 +8,4 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 DPS_SETUP_QUIET=1 "$here/setup.sh"
 # shellcheck disable=SC1091
 . "$here/env.sh"
-exec "$DPS_REPO/ros2_ws/install/dps_tools/lib/dps_tools/score" "$@"
+exec "$DPS_REPO/ros2_ws/install/dps_eval/lib/dps_eval/score" "$@"

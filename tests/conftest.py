@@ -5,12 +5,6 @@ with or without a colcon build. Node tests (marked ``ros``) need the built works
 are skipped with a reason when rclpy or dps_msgs cannot be imported, and scripts/test.sh
 fails if the build is missing, so CI never silently skips them.
 """
-import sys
-from pathlib import Path
+from srcpath import REPO, SRC, add_to_sys_path  # noqa: F401 (tests import REPO, SRC from here)
 
-REPO = Path(__file__).resolve().parents[1]
-SRC = REPO / "ros2_ws" / "src"
-for pkg in ("dps_common", "dps_sim", "dps_control", "dps_tools"):
-    path = str(SRC / pkg)
-    if path not in sys.path:
-        sys.path.insert(0, path)
+add_to_sys_path()

@@ -27,6 +27,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import srcpath
 
 HERE = Path(__file__).resolve().parent
 GOLDEN = HERE / "data" / "golden.json"
@@ -128,9 +129,9 @@ def load_reference():
 
 def take():
     """Run every RUNS entry: {run key: run_core result}."""
-    sys.path[:0] = [str(HERE.parent / "ros2_ws" / "src" / p)
-                    for p in ("dps_common", "dps_sim", "dps_control", "dps_tools")]
-    from dps_tools.scenario import run_core, scenario
+    srcpath.add_to_sys_path()
+    from dps_loop.core import run_core  # the source tree's packages, put on sys.path here
+    from dps_loop.scenario import scenario
     return {key(*r): run_core(scenario(r[0]), r[1], list(r[2]), n_steps=r[3]) for r in RUNS}
 
 

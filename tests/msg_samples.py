@@ -28,7 +28,7 @@ SAMPLES = {
 SAMPLES["SensorMeasurement"] = dict(step=13, gnss_valid=True, gnss_dropout=False,
                                     position=[10.25, -4.5], gnss_std=0.0403,
                                     gyro_valid=False, gyro_dropout=True, heading=0.5,
-                                    gyro_std=0.0047, tau=[1.0e5, -2.0e4, 3.0e6])   # issue 11
+                                    gyro_std=0.0047, tau=[1.0e5, -2.0e4, 3.0e6])
 STAMP = (1234, 500000000)
 FRAME = "odom_ned"
 

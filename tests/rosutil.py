@@ -13,8 +13,8 @@ INSTALL = REPO / "ros2_ws" / "install"
 def require_ros():
     """Skip (or fail, under scripts/test.sh) when rclpy and dps_msgs are not importable."""
     try:
-        import rclpy  # noqa: F401
         import dps_msgs.msg  # noqa: F401
+        import rclpy  # noqa: F401
     except ImportError as exc:  # pragma: no cover - depends on the environment
         if os.environ.get("DPS_REQUIRE_ROS") == "1":
             pytest.fail(f"ROS 2 environment missing under scripts/test.sh: {exc}")
@@ -28,6 +28,7 @@ def _kill_leftovers(domain):
     """Kill and warn about processes still running on `domain` (see fresh_domain)."""
     import signal
     import warnings
+
     from dps_common.domain import processes_on_domains
     pids = processes_on_domains().get(domain, [])
     if not pids:

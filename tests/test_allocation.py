@@ -4,17 +4,18 @@ Oracles: the allocation problem written out here from its definition (power prox
 weighted force error), its global minimum by brute-force enumeration of the active sets of
 the box (3^m candidates: every thruster free, at its lower or at its upper bound), the
 first-order (KKT) conditions evaluated here, and the geometry of the attainable set (linear
-programs of dps_tools.capability are not used: the bounds are written out).
+programs of dps_studies.capability are not used: the bounds are written out).
 """
 import itertools
 
 import numpy as np
 import pytest
-
 from dps_common.thrusters import layout_from_mapping, load_layout
+from dps_common.vessel import default_vessel
 from dps_control.allocation import SOLVERS, Allocator, AllocatorConfig, make_backend
 from dps_control.controllers import make_controller, saturate
-from dps_common.marine import NC_D, NC_M, NC_TAU_MAX
+
+VESSEL = default_vessel()
 
 LAY = load_layout(None)
 DT = 0.1
@@ -254,7 +255,7 @@ def test_anti_windup_uses_the_attained_force():
     zero = np.zeros(3)
 
     def afc(feedback):
-        c = make_controller("afc", NC_M, NC_D, NC_TAU_MAX, -NC_TAU_MAX, dt=DT)
+        c = make_controller("afc", VESSEL.M, VESSEL.D, VESSEL.tau_max, -VESSEL.tau_max, dt=DT)
         c.use_applied_force(feedback)
         return c, c.update(eta, nu, zero, zero)
     box, ob = afc(False)
@@ -263,17 +264,18 @@ def test_anti_windup_uses_the_attained_force():
     assert not ob.saturated.any(), "a command inside the box: the box rule never blocks"
     with pytest.raises(ValueError, match="applied"):
         fed.update(eta, nu, zero, zero)
-    fed.applied(saturate(of.tau_cmd, -NC_TAU_MAX, NC_TAU_MAX)[0])
+    fed.applied(saturate(of.tau_cmd, -VESSEL.tau_max, VESSEL.tau_max)[0])
     assert np.array_equal(box.theta, fed.theta) and not box.n_blocked.any()
     s = of.status["s"].reshape(3)
     push_up = s < 0                       # the update raises tau where s < 0
-    short_by = np.where(push_up, 1.0, -1.0) * 0.1 * NC_TAU_MAX
+    short_by = np.where(push_up, 1.0, -1.0) * 0.1 * VESSEL.tau_max
     short, _ = afc(True)
     short.applied(of.tau_cmd.reshape(3) - short_by)       # fell short where it pushes
     assert short.n_blocked.reshape(3).tolist() == [1, 1, 1]
     assert not np.array_equal(short.theta, box.theta)
     assert np.array_equal(short.theta, make_controller(
-        "afc", NC_M, NC_D, NC_TAU_MAX, -NC_TAU_MAX, dt=DT).theta), "frozen at theta(0)"
+        "afc", VESSEL.M, VESSEL.D, VESSEL.tau_max, -VESSEL.tau_max, dt=DT).theta), \
+        "frozen at theta(0)"
     over, _ = afc(True)
     over.applied(of.tau_cmd.reshape(3) + short_by)        # more than asked: no windup
     assert not over.n_blocked.any() and np.array_equal(over.theta, box.theta)

@@ -10,7 +10,6 @@ import subprocess
 import sys
 
 import pytest
-
 from rosutil import REPO, fresh_domain, require_ros, ros_env
 
 

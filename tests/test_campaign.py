@@ -1,4 +1,4 @@
-"""Campaigns (dps_tools.campaign): validation, Dask cluster = serial, kill and resume, analysis.
+"""Campaigns (dps_studies.campaign): validation, Dask cluster = serial, kill and resume, analysis.
 
 A tiny campaign (short horizon) runs serially in this process as the reference; the same
 file on a 2-worker Dask LocalCluster (scripts/campaign.sh) gives the same rows; a campaign
@@ -15,8 +15,8 @@ import sys
 import time
 
 import pytest
-
-from conftest import REPO, SRC
+import srcpath
+from srcpath import REPO
 
 TINY = """\
 name: tiny
@@ -34,14 +34,11 @@ NOT_RESULTS = ("wall_time_s", "worker")
 
 
 def _env():
-    env = dict(os.environ)
-    paths = [str(SRC / p) for p in ("dps_common", "dps_sim", "dps_control", "dps_tools")]
-    env["PYTHONPATH"] = os.pathsep.join(paths + [env.get("PYTHONPATH", "")])
-    return env
+    return srcpath.environment()
 
 
 def _campaign(*args, **kw):
-    return subprocess.run([sys.executable, "-m", "dps_tools.campaign", *map(str, args)],
+    return subprocess.run([sys.executable, "-m", "dps_studies.campaign_cli", *map(str, args)],
                           env=_env(), capture_output=True, text=True, timeout=600, **kw)
 
 
@@ -52,7 +49,8 @@ def _results(rows):
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
     """(campaign file, serial reference rows) of the tiny campaign."""
-    from dps_tools.campaign import RowStore, load_campaign, run_campaign
+    from dps_studies.campaign_file import load_campaign
+    from dps_studies.campaign import RowStore, run_campaign
     d = tmp_path_factory.mktemp("campaign")
     f = d / "tiny.yaml"
     f.write_text(TINY)
@@ -110,7 +108,7 @@ BAD = [
 
 @pytest.mark.parametrize("text,needle", BAD, ids=[b[1][:30] for b in BAD])
 def test_bad_campaign_files_are_refused_with_one_line(tmp_path, text, needle):
-    from dps_tools.campaign import CampaignError, load_campaign
+    from dps_studies.campaign_file import CampaignError, load_campaign
     f = tmp_path / "bad.yaml"
     f.write_text(text)
     with pytest.raises(CampaignError) as info:
@@ -141,20 +139,20 @@ def test_a_scheduler_that_cannot_be_reached_is_one_line_and_exit_2(tiny, tmp_pat
     assert res.returncode == 2, res.stderr
     (line,) = res.stderr.strip().splitlines()
     assert line.startswith("campaign: --scheduler 'notaurl::x': cannot connect"), line
-    import distributed
-    from dps_tools.campaign import CampaignError, dask_client
+    from dps_studies import runner
 
     def refuse(address, timeout):
         raise OSError(f"Timed out trying to connect to {address} after {timeout} s")
-    monkeypatch.setattr(distributed, "Client", refuse)
-    with pytest.raises(CampaignError, match=r"--scheduler 'tcp://127.0.0.1:1': cannot "
+    monkeypatch.setattr(runner, "Client", refuse)
+    with pytest.raises(runner.ClusterError, match=r"--scheduler 'tcp://127.0.0.1:1': cannot "
                                             r"connect \(Timed out"):
-        with dask_client(2, "tcp://127.0.0.1:1"):
+        with runner.dask_client(2, "tcp://127.0.0.1:1"):
             pass
 
 
 def test_expansion_is_the_full_product_and_keys_follow_parameters_and_code(tmp_path):
-    from dps_tools.campaign import expand, load_campaign, plan_tasks
+    from dps_studies.campaign_file import load_campaign
+    from dps_studies.campaign import expand, plan_tasks
     f = tmp_path / "c.yaml"
     f.write_text("cases: [{case: case1, duration_s: 50}, case2]\ncontrollers: [rafc, afc]\n"
                  "seeds: {start: 5, count: 3}\nseas: [{name: a}, {hs: [1, 2], tp: [6, 9]}]\n"
@@ -190,7 +188,7 @@ def test_two_worker_local_cluster_gives_the_serial_rows(tiny, tmp_path):
         "tcp://" not in res.stdout.split("worker(s)")[1].splitlines()[0].replace(
             "tcp://127.0.0.1:", ""), "scheduler and workers on loopback only"
     assert "6/6 runs (100 %)" in res.stdout and "ETA" in res.stdout
-    from dps_tools.campaign import RowStore
+    from dps_studies.campaign import RowStore
     rows = RowStore(tmp_path / "cluster").read()
     assert len({r["worker"] for r in rows}) >= 1
     assert _results(rows) == _results(reference)
@@ -204,10 +202,11 @@ def _row_files(d):
 
 
 def test_killed_campaign_resumes_without_losing_or_repeating_a_run(tiny, tmp_path):
-    from dps_tools.campaign import RowStore, load_campaign, run_campaign
+    from dps_studies.campaign_file import load_campaign
+    from dps_studies.campaign import RowStore, run_campaign
     f, reference = tiny
     out = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-m", "dps_tools.campaign", str(f), "--out",
+    proc = subprocess.Popen([sys.executable, "-m", "dps_studies.campaign_cli", str(f), "--out",
                              str(out), "--serial", "--no-analysis"], env=_env(),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
@@ -252,14 +251,14 @@ def test_interrupted_campaign_ends_in_one_line_and_keeps_its_rows(tmp_path, work
     same command resumes (fails without dps_common.cli.interrupt_on_signals: the campaign
     then ignores the signal and runs to the end).
     """
-    from dps_tools.campaign import RowStore
+    from dps_studies.campaign import RowStore
     f = tmp_path / "six.yaml"
     f.write_text(SIX_TASKS)
     out = tmp_path / "interrupted"
 
     def ignore_sigint():
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-    proc = subprocess.Popen([sys.executable, "-m", "dps_tools.campaign", str(f), "--out",
+    proc = subprocess.Popen([sys.executable, "-m", "dps_studies.campaign_cli", str(f), "--out",
                              str(out), workers, "--no-analysis"], env=_env(),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=ignore_sigint)
@@ -298,7 +297,7 @@ def _row(key, controller, seed, fluct, sea="s", yaw=None):
 
 
 def test_analysis_pairs_same_conditions_and_lists_the_worst_with_commands(tmp_path):
-    from dps_tools import campaign_report as rep
+    from dps_studies import campaign_report as rep
     rows = [_row("a0", "rafc", 0, 0.10), _row("a1", "rafc", 1, 0.30), _row("a2", "rafc", 2, 0.2),
             _row("b0", "pid", 0, 0.15), _row("b1", "pid", 1, 0.20), _row("b2", "pid", 2, 0.5),
             _row("c0", "pid", 0, 9.0, sea="other")]   # no rafc partner: not paired
@@ -325,7 +324,7 @@ def test_analysis_pairs_same_conditions_and_lists_the_worst_with_commands(tmp_pa
 
 def test_reproducing_command_names_the_params_file_from_the_repository(tmp_path, monkeypatch):
     """Inside the repository the file is named relative to it (no path of this machine)."""
-    from dps_tools import campaign_report as rep
+    from dps_studies import campaign_report as rep
     monkeypatch.setenv("DPS_REPO", str(tmp_path))
     cmd = rep.reproduce_command(_row("k1", "pid", 2, 0.5), tmp_path / "runs" / "c")
     assert cmd[cmd.index("--params") + 1] == "runs/c/repro/k1.yaml"
@@ -336,8 +335,9 @@ def test_reproducing_command_names_the_params_file_from_the_repository(tmp_path,
 
 def test_report_files_of_the_tiny_campaign(tiny, tmp_path):
     import shutil
-    from dps_tools import campaign_report
-    from dps_tools.campaign import load_campaign
+
+    from dps_studies import campaign_report
+    from dps_studies.campaign_file import load_campaign
     f, _ = tiny
     shutil.copytree(f.parent / "serial" / "rows", tmp_path / "rows")
     text = campaign_report.write_report(tmp_path, load_campaign(f))
@@ -351,9 +351,9 @@ def test_report_files_of_the_tiny_campaign(tiny, tmp_path):
 
 def _reproduce(row, tmp_path, name):
     """Run a row's reproducing command through ROS; return (its argv, metrics, bag arrays)."""
+    from dps_eval.score import load_run
+    from dps_studies import campaign_report
     from rosutil import fresh_domain, require_ros, ros_env
-    from dps_tools import campaign_report
-    from dps_tools.score import load_run
     require_ros()
     argv = campaign_report.reproduce_command(row, tmp_path)
     out = tmp_path / name
@@ -366,7 +366,7 @@ def _reproduce(row, tmp_path, name):
 
 def _same_run(row, recorded, run, extra=()):
     """Assert that the recorded ROS run has the row's metrics (listed keys) and final pose."""
-    from dps_tools.metrics import METRIC_KEYS
+    from dps_eval.metrics import METRIC_KEYS
     core = json.loads(row["metrics_json"])
     for key in (*METRIC_KEYS, "disturbance_gain", "yaw_rms_deg", "yaw_max_deg",
                 "saturation_fraction", "sim_time_s", "per_step", "case", "controller", "seed",
@@ -406,10 +406,10 @@ def test_observer_rows_on_a_campaign_sea_tune_the_filter_and_reproduce(tmp_path)
     import math
 
     import yaml as pyyaml
-
     from dps_control.observer import ObserverConfig
-    from dps_tools.campaign import RowStore, load_campaign, run_campaign, scenario_of
-    from dps_tools.observed import DESIGN_HEADING_DEG, observer_for_sea
+    from dps_loop.observation import DESIGN_HEADING_DEG, observer_for_sea
+    from dps_studies.campaign_file import load_campaign
+    from dps_studies.campaign import RowStore, run_campaign, scenario_of
     f = tmp_path / "c.yaml"
     f.write_text(REPRO_OBSERVER_SEA)
     run_campaign(load_campaign(f), tmp_path / "rows", serial=True)
@@ -468,7 +468,8 @@ def test_rows_with_thrusters_faults_or_observer_are_reproduced_by_their_command(
     (the failed thruster gives no thrust after its fault) and the estimation errors through
     the dropout; case 3 runs with both a thruster failure and a GNSS dropout.
     """
-    from dps_tools.campaign import RowStore, load_campaign, run_campaign
+    from dps_studies.campaign_file import load_campaign
+    from dps_studies.campaign import RowStore, run_campaign
     f = tmp_path / "c.yaml"
     f.write_text(text)
     run_campaign(load_campaign(f), tmp_path / "rows", serial=True)
@@ -495,7 +496,7 @@ def test_thruster_campaign_runs_faults_and_reports_station_keeping(tmp_path):
     power for the remaining thrusters is not asserted: a 30 s horizon), and the summary has
     the case-3 quantities beside the main ones.
     """
-    from dps_tools.campaign import RowStore
+    from dps_studies.campaign import RowStore
     f = tmp_path / "c3.yaml"
     f.write_text("name: c3\ncases: [{case: case3, duration_s: 30}]\ncontrollers: [rafc, pid]\n"
                  "seeds: 1\nfaults: [[], {name: main1, faults: [{time_s: 10, thruster: 4, "
@@ -516,5 +517,5 @@ def test_thruster_campaign_runs_faults_and_reports_station_keeping(tmp_path):
     summary = (tmp_path / "out" / "summary.md").read_text()
     assert "max deviation after the failure (m) | pid | 1 |" in summary, summary
     assert "power proxy" in summary and "--faults 'time_s=10.0 thruster=4 mode=zero'" in summary
-    import pyarrow.parquet as pq      # the row files read as one dataset (null columns cast)
+    import pyarrow.parquet as pq  # the row files read as one dataset (null columns cast)
     assert pq.read_table(tmp_path / "out" / "rows").num_rows == 4

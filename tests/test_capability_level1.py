@@ -1,4 +1,4 @@
-"""DP capability Level 1 (dps_tools.dnv_capability): pure, no ROS.
+"""DP capability Level 1 (dps_studies.dnv_capability): pure, no ROS.
 
 Oracles: a hand-computed three-thruster layout (one main propeller and two tunnels on the
 centre line) whose limit follows from the documented wind and current formulas by hand, with
@@ -12,14 +12,24 @@ import math
 
 import numpy as np
 import pytest
-
-from dps_common.marine import NC_D
 from dps_common.thrusters import layout_from_mapping, load_layout
+from dps_common.vessel import default_vessel
 from dps_sim.environment import EnvironmentConfig, pm_spectrum
-from dps_tools import capability
-from dps_tools.dnv_capability import (LEVEL1_TABLE, TP_PER_TZ, Level1Condition, directions,
-                                      dp_number, drift_reflection, level1, level1_load,
-                                      margins, wave_drift_load)
+from dps_studies.dnv_capability import (
+    LEVEL1_TABLE,
+    TP_PER_TZ,
+    Level1Condition,
+    directions,
+    dp_number,
+    drift_reflection,
+    level1,
+    level1_load,
+    margins,
+    wave_drift_load,
+)
+from dps_studies import capability
+
+VESSEL = default_vessel()
 
 T_MAX = 5.0 * 100.0 ** 2          # K n_max^2 = 50 kN per thruster
 HAND = {"name": "hand", "thrusters": [
@@ -51,7 +61,7 @@ def hand_head_on_margin(v, vc=VC, hs=0.0, tz=1.0):
     vanish (to rounding; the tunnels take them).
     """
     drift = CFG.rho * CFG.g * CFG.B * reflected_by_quadrature(hs, tz, CFG.T) if hs else 0.0
-    x = q(v) * CFG.wind_cx * CFG.area_frontal + NC_D[0, 0] * vc + drift
+    x = q(v) * CFG.wind_cx * CFG.area_frontal + VESSEL.D[0, 0] * vc + drift
     return T_MAX / x
 
 
@@ -60,8 +70,8 @@ def hand_beam_margin(v, vc=VC):
 
     The tunnels alone: f_b + f_s = -lam Y, 10 (f_b - f_s) = -lam N, |f| <= T_MAX.
     """
-    y = -(q(v) * CFG.wind_cy * CFG.area_lateral + NC_D[1, 1] * vc)
-    n = -NC_D[2, 1] * vc
+    y = -(q(v) * CFG.wind_cy * CFG.area_lateral + VESSEL.D[1, 1] * vc)
+    n = -VESSEL.D[2, 1] * vc
     need = max(abs(-y - n / 10.0), abs(-y + n / 10.0)) / 2.0
     return T_MAX / need
 
@@ -153,7 +163,7 @@ def test_hand_beam_is_not_held_and_failure_of_the_main(hand):
 def test_load_directions_match_the_model():
     # following sea (from astern): wind and current push forward, no sway
     load = level1_load(CFG, 180.0, 10.0, VC)
-    expect_x = q(10.0) * CFG.wind_cx * CFG.area_frontal + NC_D[0, 0] * VC
+    expect_x = q(10.0) * CFG.wind_cx * CFG.area_frontal + VESSEL.D[0, 0] * VC
     np.testing.assert_allclose(load, [expect_x, 0.0, 0.0], atol=1e-6 * expect_x)
 
 

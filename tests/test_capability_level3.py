@@ -1,4 +1,4 @@
-"""DP capability Level 3 (dps_tools.dnv_level3): pure core, no ROS.
+"""DP capability Level 3 (dps_studies.dnv_level3): pure core, no ROS.
 
 Oracles: hand-made trajectories at the edge of the footprint; a fake run function with a
 known limit (the search's result and its exact runs); the spectral moments of the suite's
@@ -14,16 +14,24 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
 from dps_control.controllers import ControlOutput
 from dps_sim.environment import EnvironmentConfig, pm_spectrum
-from dps_tools import capability
-from dps_tools.capability import mean_load
-from dps_tools.dnv_capability import LEVEL1_TABLE, Level1Condition, level1_load
-from dps_tools.dnv_level3 import (TP_PER_TZ, Level3Criteria, check_step,
-                                  combine_realisations, footprint, level3, level3_scenario,
-                                  run_condition, sea_state, search_dp_number,
-                                  worst_level1_failure)
+from dps_sim.seastate import mean_load
+from dps_studies.dnv_capability import LEVEL1_TABLE, Level1Condition, level1_load
+from dps_studies.dnv_level3 import (
+    TP_PER_TZ,
+    Level3Criteria,
+    check_step,
+    combine_realisations,
+    footprint,
+    level3,
+    level3_scenario,
+    run_condition,
+    sea_state,
+    search_dp_number,
+    worst_level1_failure,
+)
+from dps_studies import capability
 
 SHORT = Level3Criteria(duration_s=60.0)    # settle 20 s, window 20..60 s, current ramp 10 s
 #: test-only table: DP 1 is weak (Level 1's DP 1), DP 2 absurd (100 m/s wind, 10 m/s current)
@@ -286,7 +294,7 @@ def test_realisations_run_as_one_batch_equal_single_runs():
 
 def test_level3_with_two_realisations(short_result):
     """level3() with two realisations: every run has both, the JSON and the tables say so."""
-    from dps_tools.dnv_level3 import level3_markdown
+    from dps_studies.dnv_level3 import level3_markdown
     res = level3(controller="rafc", criteria=replace(SHORT, realisations=2), step_deg=360,
                  serial=True, table=TABLE, environment=BIG, progress=False)
     assert res["criteria"]["seeds"] == [0, 1] and short_result["criteria"]["seeds"] == [0]
@@ -309,7 +317,7 @@ def test_weak_condition_not_held_without_control():
 
 
 def test_plots_write_png(short_result, tmp_path):
-    from dps_tools.dnv_level3 import plot_level3, plot_levels
+    from dps_studies.dnv_level3 import plot_level3, plot_levels
     plot_level3(short_result, tmp_path / "l3.png")
     plot_levels(short_result, tmp_path / "l13.png")
     for name in ("l3.png", "l13.png"):
@@ -318,7 +326,7 @@ def test_plots_write_png(short_result, tmp_path):
 
 def test_markdown_tables_carry_the_result(short_result):
     """level3.md: the capability numbers and each direction's deciding runs, from the result."""
-    from dps_tools.dnv_level3 import level3_markdown
+    from dps_studies.dnv_level3 import level3_markdown
     text = level3_markdown(short_result)
     (row,) = short_result["directions"]
     held, up = row["intact"]["held_run"], row["intact"]["not_held_run"]
@@ -359,7 +367,7 @@ def test_observer_runs_differ_from_true_state_runs_and_are_kept_apart():
     Head-on, the weak condition: both held and finite, but not the same motion; the keep
     key tells them apart (a kept true-state direction is never reused for the observer).
     """
-    from dps_tools.dnv_level3 import direction_key
+    from dps_studies.dnv_level3 import direction_key
     on = replace(SHORT, observer=True)
     a = run_condition(0.0, TABLE[1], "rafc", SHORT, environment=BIG)
     b = run_condition(0.0, TABLE[1], "rafc", on, environment=BIG)
@@ -373,8 +381,8 @@ def test_observer_runs_differ_from_true_state_runs_and_are_kept_apart():
 
 def test_observer_level3_says_so_in_json_markdown(monkeypatch):
     """The result names the controller input; the titles say 'on the observer'."""
-    from dps_tools import dnv_level3
-    from dps_tools.dnv_level3 import level3_markdown
+    from dps_studies.dnv_level3 import level3_markdown
+    from dps_studies import dnv_level3
     monkeypatch.setattr(dnv_level3, "direction_level3", _fake_direction([]))
     kw = dict(controller="rafc", step_deg=180, serial=True, table=TABLE, progress=False)
     on = level3(criteria=replace(SHORT, observer=True), **kw)
@@ -388,13 +396,12 @@ def test_observer_level3_says_so_in_json_markdown(monkeypatch):
 
 def test_cli_observer_reaches_the_criteria_and_only_with_level3(monkeypatch, tmp_path,
                                                                  capsys):
-    from dps_tools import dnv_level3
     seen = []
 
     def fake_level3(thrusters, controller, criteria, *args, **kwargs):
         seen.append(criteria.observer)
         raise KeyboardInterrupt
-    monkeypatch.setattr(dnv_level3, "level3", fake_level3)
+    monkeypatch.setattr(capability, "level3", fake_level3)
     out = str(tmp_path / "o")
     assert capability.main(["--level3", "--observer", "--out", out]) == 130
     assert capability.main(["--level3", "--out", out]) == 130
@@ -419,7 +426,7 @@ def _fake_direction(calls):
 
 
 def test_level3_keeps_each_direction_and_resumes_only_the_missing(tmp_path, monkeypatch):
-    from dps_tools import dnv_level3
+    from dps_studies import dnv_level3
     calls = []
     monkeypatch.setattr(dnv_level3, "direction_level3", _fake_direction(calls))
     keep = tmp_path / "keep"
@@ -447,7 +454,7 @@ def test_level3_keeps_each_direction_and_resumes_only_the_missing(tmp_path, monk
 
 def test_a_kept_real_direction_gives_the_same_result(short_result, tmp_path, monkeypatch):
     """A real row survives the JSON keep: the resumed result equals the fresh one."""
-    from dps_tools import dnv_level3
+    from dps_studies import dnv_level3
     kw = dict(controller="rafc", criteria=SHORT, step_deg=360, serial=True, table=TABLE,
               environment=BIG, progress=False)
     (row,) = short_result["directions"]
@@ -470,22 +477,19 @@ def test_interrupted_level3_ends_in_one_line_and_keeps_its_directions(tmp_path):
     with the same options reuses them (fails without interrupt_on_signals: the signal is
     then ignored and the run goes on to the end).
     """
-    import os
     import signal
     import subprocess
     import sys
     import time
-    from conftest import SRC
+
+    import srcpath
     out = tmp_path / "l3"
     keep = out / capability.KEEP_DIR
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(
-        [str(SRC / p) for p in ("dps_common", "dps_sim", "dps_control", "dps_tools")]
-        + [env.get("PYTHONPATH", "")])
+    env = srcpath.environment()
 
     def ignore_sigint():
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-    proc = subprocess.Popen([sys.executable, "-m", "dps_tools.capability", "--level3", "--out",
+    proc = subprocess.Popen([sys.executable, "-m", "dps_studies.capability", "--level3", "--out",
                              str(out), "--step-deg", "30", "--duration", "30", "--workers",
                              "1"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, preexec_fn=ignore_sigint)
@@ -503,7 +507,7 @@ def test_interrupted_level3_ends_in_one_line_and_keeps_its_directions(tmp_path):
         f"capability: interrupted; {len(kept)} finished direction(s) are kept in {keep} "
         "(the same command resumes)"), err[-2000:]
     assert 1 <= len(kept) < 12 and not (out / "level3.json").exists()
-    from dps_tools import dnv_level3
+    from dps_studies import dnv_level3
     criteria = Level3Criteria(duration_s=30.0)
     for f in kept:
         theta = float(f.stem.split("_")[1])
@@ -521,8 +525,8 @@ def test_level3_balances_the_loads_it_simulates(monkeypatch, drift, level1_numbe
     simulate no drift start from DP 1, runs that simulate it (wave_drift_enabled) from 0.
     """
     from dps_common.thrusters import load_layout
-    from dps_tools import dnv_level3
-    from dps_tools.dnv_capability import level1_direction
+    from dps_studies.dnv_capability import level1_direction
+    from dps_studies import dnv_level3
     table = (TABLE[0], Level1Condition(1, 1.5, 12.0, 10.0, 0.75))
     env = EnvironmentConfig(wave_drift_enabled=drift)
     layout = load_layout(None)
@@ -541,13 +545,12 @@ def test_level3_balances_the_loads_it_simulates(monkeypatch, drift, level1_numbe
 
 def test_cli_realisations_reach_the_criteria(monkeypatch, tmp_path):
     """--realisations N gives the runs' criteria N realisations; the default is one."""
-    from dps_tools import dnv_level3
     seen = []
 
     def fake_level3(thrusters, controller, criteria, *args, **kwargs):
         seen.append(criteria)
         raise KeyboardInterrupt
-    monkeypatch.setattr(dnv_level3, "level3", fake_level3)
+    monkeypatch.setattr(capability, "level3", fake_level3)
     out = str(tmp_path / "o")
     assert capability.main(["--level3", "--realisations", "3", "--out", out]) == 130
     assert capability.main(["--level3", "--out", out]) == 130
@@ -556,13 +559,12 @@ def test_cli_realisations_reach_the_criteria(monkeypatch, tmp_path):
 
 def test_cli_wave_drift_reaches_the_level3_runs(monkeypatch, tmp_path):
     """--wave-drift gives the runs an environment with the drift; without it, the suite's."""
-    from dps_tools import dnv_level3
     seen = {}
 
     def fake_level3(*args, environment=None, **kwargs):
         seen["environment"] = environment
         raise KeyboardInterrupt
-    monkeypatch.setattr(dnv_level3, "level3", fake_level3)
+    monkeypatch.setattr(capability, "level3", fake_level3)
     assert capability.main(["--level3", "--wave-drift", "--out", str(tmp_path / "o")]) == 130
     assert seen["environment"].wave_drift_enabled
     assert not seen["environment"].wave_drift_slowly_varying

@@ -8,16 +8,18 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
-from dps_common.marine import NC_D, NC_M, NC_TAU_MAX
 from dps_common.thrusters import load_layout
+from dps_common.vessel import default_vessel
 from dps_control.allocation import Allocator, AllocatorConfig
 from dps_control.controllers import make_controller
-from dps_tools import actuation
-from dps_tools.capability import failure_margins, holding_margin, mean_load, \
-    worst_single_failure
-from dps_tools.scenario import CASE3_FAILURE_S, run_core, scenario
-from dps_tools.station import station_metrics
+from dps_eval.station import station_metrics
+from dps_loop.core import run_core
+from dps_loop.scenario import CASE3_FAILURE_S, scenario
+from dps_control.attainable import failure_margins, holding_margin, worst_single_failure
+from dps_sim.seastate import mean_load
+from dps_loop import actuation
+
+VESSEL = default_vessel()
 
 LAY = load_layout(None)
 
@@ -73,7 +75,8 @@ def test_attained_force_reaches_the_anti_windup_in_the_closed_loop(monkeypatch):
     sc = _short(fail_at=1e6, initial_eta=(0.0, 8.0, 20.0))
 
     def run(feedback):
-        ctrl = make_controller("afc", NC_M, NC_D, NC_TAU_MAX, -NC_TAU_MAX, dt=sc.dt)
+        ctrl = make_controller("afc", VESSEL.M, VESSEL.D, VESSEL.tau_max, -VESSEL.tau_max,
+                               dt=sc.dt)
         if not feedback:
             monkeypatch.setattr(actuation.ThrusterActuation, "bind_controller",
                                 lambda self, c: None)
@@ -83,7 +86,7 @@ def test_attained_force_reaches_the_anti_windup_in_the_closed_loop(monkeypatch):
     fed, out_fed = run(True)
     box, out_box = run(False)
     box_steps = int(out_box["saturated"].sum())
-    short_steps = int(np.sum(np.abs(out_fed["tau_unattained"][0]) > 1e-3 * NC_TAU_MAX))
+    short_steps = int(np.sum(np.abs(out_fed["tau_unattained"][0]) > 1e-3 * VESSEL.tau_max))
     assert short_steps > 3 * box_steps, (short_steps, box_steps)
     assert box.n_blocked.sum() <= box_steps
     assert fed.n_blocked.sum() > 2 * box.n_blocked.sum() + 20, (fed.n_blocked, box.n_blocked)
@@ -114,7 +117,7 @@ def test_station_metrics_on_a_hand_made_run():
 
 
 def test_metrics_md_separates_its_blocks_so_no_line_joins_a_table():
-    from dps_tools.score import metrics_markdown, score_core_run
+    from dps_eval.score import metrics_markdown, score_core_run
     sc = _short(fail_at=2.0)
     run = run_core(sc, "pid", [0], n_steps=40)
     metrics = score_core_run(run, 0, sc, case=3, controller="pid", seed=0)

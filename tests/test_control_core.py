@@ -7,15 +7,27 @@ import math
 
 import numpy as np
 import pytest
-
-from dps_control import fuzzy
 from dps_common import schema
 from dps_common.marine import rotation, wrap_angle
-from dps_control.controllers import (CONTROLLERS, GAINS, PAPER_DELTA_MAX, ControlOutput,
-                                     make_controller)
-from dps_control.paths import (PathError, PathSchedule, ReferenceGenerator, case1_path,
-                               case2_path, case_duration, load_path, reference_trajectory,
-                               save_path)
+from dps_control import fuzzy
+from dps_control.plugins import gains_class
+from dps_control.controllers import (
+    CONTROLLERS,
+    PAPER_DELTA_MAX,
+    ControlOutput,
+    make_controller,
+)
+from dps_control.paths import (
+    PathError,
+    PathSchedule,
+    ReferenceGenerator,
+    case1_path,
+    case2_path,
+    case_duration,
+    load_path,
+    reference_trajectory,
+    save_path,
+)
 from dps_control.reference import ReferenceModel
 
 NC_M = np.diag([5.3122e6, 8.2831e6, 3.7454e9])
@@ -310,9 +322,9 @@ def test_non_finite_state_is_rejected_without_touching_the_state():
 
 def test_gain_schemas_are_complete():
     for name in CONTROLLERS:
-        rows = schema.settings(GAINS[name])
+        rows = schema.settings(gains_class(name))
         c = ctrl(name)
-        assert c.name == name and type(c.gains) is GAINS[name]
+        assert c.name == name and type(c.gains) is gains_class(name)
         for row in rows:
             s = row.spec
             assert s.min < s.max and row.spec.description and isinstance(s.unit, str), row
@@ -320,9 +332,9 @@ def test_gain_schemas_are_complete():
                 assert s.min <= v <= s.max, row
             assert s.live, f"{name}.{row.name}: every gain may change while running"
             assert getattr(c.gains, row.name) == row.default
-    assert GAINS["rafc"]().kappa == 0.3
-    assert GAINS["rafc"]().delta_max[2] == 1.5025e7
-    assert GAINS["afc"]().delta_min[0] == -9.3435e6
+    assert gains_class("rafc")().kappa == 0.3
+    assert gains_class("rafc")().delta_max[2] == 1.5025e7
+    assert gains_class("afc")().delta_min[0] == -9.3435e6
     c = ctrl("rafc", wn=(0.1, 0.15, 0.08), kappa=0.5)
     assert c.gains.wn[1] == 0.15 and c.gains.kappa == 0.5
     out = c.update(np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
@@ -429,7 +441,7 @@ def test_disturbance_gain_negative_control_broken_laws_are_clearly_worse():
     """Negative control of the measured disturbance attenuation (spec section 4).
 
     The empirical L2 gain from the load the plant applied to the body-frame error over the
-    settled windows (dps_tools.metrics.disturbance_gain) must rank a deliberately broken law
+    settled windows (dps_eval.metrics.disturbance_gain) must rank a deliberately broken law
     clearly worse than the intact one, on identical seas. Three vessels, same seed (same
     waves, wind and current), case 1 for 1500 s (4 waypoint steps), one RAFC whose
     adaptation rate is per vessel: +gamma (intact), -gamma (wrong sign: positive feedback,
@@ -438,8 +450,9 @@ def test_disturbance_gain_negative_control_broken_laws_are_clearly_worse():
     1.04 mrad/(MN m) (surge / sway / yaw); wrong sign 493 / 224 m/MN, 244 mrad/(MN m);
     adaptation off 1.66 / 1.35 m/MN, 6.1 mrad/(MN m).
     """
-    from dps_tools.metrics import compute_metrics
-    from dps_tools.scenario import run_core, scenario
+    from dps_eval.metrics import compute_metrics
+    from dps_loop.core import run_core
+    from dps_loop.scenario import scenario
     sc = scenario(1)
     n = 15000
     c = ctrl("rafc", batch=3)

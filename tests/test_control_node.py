@@ -5,8 +5,10 @@ in-memory core run, bad input refused.
 """
 import numpy as np
 import pytest
-
+from dps_common.vessel import default_vessel
 from rosutil import RosClient, executable, finish, fresh_domain, require_ros, run_once, start
+
+VESSEL = default_vessel()
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -40,8 +42,8 @@ class Driver:
     """
 
     def __init__(self, ros, depth=1000):
-        from dps_msgs.msg import ControlForce, ControllerStatus, Reference, VesselState
         from dps_common import topics
+        from dps_msgs.msg import ControlForce, ControllerStatus, Reference, VesselState
         self.VesselState, self.Reference = VesselState, Reference
         self.ros = ros
         self.pub_state = ros.node.create_publisher(VesselState, "state", depth)
@@ -93,7 +95,6 @@ def _wait_matched(ros, pub, count=1, timeout=20):
 @pytest.mark.parametrize("controller", ["rafc", "afc", "fuzzy", "mcf", "pid"])
 def test_each_step_computed_once_independent_of_arrival_order(controller):
     from dps_control.controllers import make_controller
-    from dps_common.marine import NC_D, NC_M, NC_TAU_MAX
     n = 200
     eta, nu, eta_d, eta_d_dot = _synthetic_inputs(n)
     domain = fresh_domain()
@@ -128,7 +129,7 @@ def test_each_step_computed_once_independent_of_arrival_order(controller):
     assert sorted(got) == list(range(n + 1)), "every state step answered"
     repeats = [m.step for m in drv.answers[before:]]
     assert repeats == [n - 1, n], "only a repeat of the last answered step is answered again"
-    core = make_controller(controller, NC_M, NC_D, NC_TAU_MAX, -NC_TAU_MAX, dt=0.1)
+    core = make_controller(controller, VESSEL.M, VESSEL.D, VESSEL.tau_max, -VESSEL.tau_max, dt=0.1)
     expected = np.array([core.update(eta[k], nu[k], eta_d[k], eta_d_dot[k]).tau[0]
                          for k in range(n)])
     assert np.array_equal(np.array([got[k] for k in range(n)]), expected)
@@ -166,7 +167,8 @@ def test_closed_loop_over_ros_equals_core_run():
     plant_node + waypoint_node + rafc_node in lockstep, case 1 seas, 60 s: the recorded
     states equal the in-memory core run of the same scenario and seed, bit for bit.
     """
-    from dps_tools.scenario import run_core, scenario
+    from dps_loop.core import run_core
+    from dps_loop.scenario import scenario
     n, seed = 600, 5
     domain = fresh_domain()
     with RosClient(domain) as ros:

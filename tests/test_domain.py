@@ -3,11 +3,9 @@ import os
 import random
 import subprocess
 import sys
-
 from pathlib import Path
 
 import pytest
-
 from dps_common import domain as dom
 
 ENV_SH = Path(__file__).resolve().parents[1] / "scripts" / "env.sh"

@@ -3,9 +3,16 @@
 One format for YAML and ROS parameters, one-line errors naming the bad entry, activity windows.
 """
 import pytest
-
-from dps_common.faults import (Fault, FaultError, active, faults_from_list, format_fault,
-                               parse_fault, sensor_faults, thruster_faults)
+from dps_common.faults import (
+    Fault,
+    FaultError,
+    active,
+    faults_from_list,
+    format_fault,
+    parse_fault,
+    sensor_faults,
+    thruster_faults,
+)
 
 
 def test_yaml_entries_and_parameter_strings_give_the_same_faults():

@@ -8,10 +8,9 @@ of the numbers fails on any machine.
 import json
 from dataclasses import replace
 
+import golden
 import numpy as np
 import pytest
-
-import golden
 
 IDS = [golden.key(*r) for r in golden.RUNS]
 
@@ -56,7 +55,8 @@ def test_core_run_is_within_tolerance_of_the_reference(runs, name):
 
 def test_reference_tolerance_catches_a_small_change():
     """Negative control: the wind 1e-5 stronger is far outside the tolerance."""
-    from dps_tools.scenario import run_core, scenario
+    from dps_loop.core import run_core
+    from dps_loop.scenario import scenario
     case, controller, seeds, steps = golden.RUNS[1]
     sc = scenario(case)
     sc = replace(sc, environment=replace(sc.environment,

@@ -11,8 +11,10 @@ import time
 
 import numpy as np
 import pytest
-
+from dps_common.vessel import default_vessel
 from rosutil import REPO, RosClient, executable, finish, fresh_domain, require_ros, start
+
+VESSEL = default_vessel()
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -32,8 +34,8 @@ class UserPlant:
 
     def __init__(self, ros, seed, n):
         from dps_control.paths import ReferenceGenerator
+        from dps_loop.scenario import scenario
         from dps_msgs.msg import ControlForce, Reference, VesselState
-        from dps_tools.scenario import scenario
         from dps_sim.plant import Plant
         sc = scenario(1)
         self.ros, self.n = ros, n
@@ -80,7 +82,8 @@ class UserPlant:
 
 
 def test_a_default_qos_user_plant_drives_rafc_node_bit_for_bit_like_the_core():
-    from dps_tools.scenario import run_core, scenario
+    from dps_loop.core import run_core
+    from dps_loop.scenario import scenario
     n, seed = 300, 2
     domain = fresh_domain()
     with RosClient(domain) as ros:
@@ -109,12 +112,11 @@ def test_live_gain_takes_effect_next_step_and_bad_or_read_only_sets_are_refused(
     set_gains at that step; kappa = -1 is refused with its reason and changes nothing;
     controller, dt and M are read-only (refused, descriptor says so).
     """
-    from rclpy.parameter_client import AsyncParameterClient
+    from dps_common import schema
     from dps_control.controllers import make_controller
     from dps_control.paths import ReferenceGenerator
-    from dps_common import schema
-    from dps_common.marine import NC_D, NC_M, NC_TAU_MAX
-    from dps_tools.scenario import scenario
+    from dps_loop.scenario import scenario
+    from rclpy.parameter_client import AsyncParameterClient
     n, seed, change = 200, 4, 100
     domain = fresh_domain()
     replies = {}
@@ -152,7 +154,7 @@ def test_live_gain_takes_effect_next_step_and_bad_or_read_only_sets_are_refused(
     assert not described["kappa"].read_only and not described["wn"].read_only
     assert all(described[k].read_only for k in ("dt", "controller", "M"))
     # the law the node ran: defaults, then kappa = 0.9 from step change + 1 on
-    core = make_controller("rafc", NC_M, NC_D, NC_TAU_MAX, -NC_TAU_MAX, dt=0.1)
+    core = make_controller("rafc", VESSEL.M, VESSEL.D, VESSEL.tau_max, -VESSEL.tau_max, dt=0.1)
     sc = scenario(1)
     gen = ReferenceGenerator(sc.path, sc.dt)
     expected = []

@@ -38,7 +38,7 @@ def test_lint_covers_packages_tests_and_benchmarks():
     files = {Path(line.strip()).resolve() for line in proc.stdout.splitlines() if line.strip()}
     expected = [REPO / "ros2_ws/src/dps_control/dps_control/controllers.py",
                 REPO / "ros2_ws/src/dps_sim/dps_sim/plant_node.py",
-                REPO / "ros2_ws/src/dps_tools/dps_tools/bag/writer.py",
+                REPO / "ros2_ws/src/dps_bag/dps_bag/writer.py",
                 REPO / "ros2_ws/src/dps_common/dps_common/schema.py",
                 REPO / "ros2_ws/src/dps_control/setup.py",
                 REPO / "tests/test_lint.py",

@@ -1,12 +1,11 @@
-"""Tests of dps_tools.metrics (spec section 6) and dps_tools.plots on hand-made trajectories."""
+"""Tests of dps_eval.metrics (spec section 6) and dps_eval.plots on hand-made trajectories."""
 import json
 import math
 
 import numpy as np
 import pytest
-
-from dps_tools import metrics as M
-from dps_tools import plots as P
+from dps_eval import metrics as M
+from dps_eval import plots as P
 
 DT = 0.1
 TC = 5.0  # first-order time constant, s

@@ -7,7 +7,6 @@ import time
 
 import numpy as np
 import pytest
-
 from msg_samples import FRAME, SAMPLES, STAMP, fill_rclpy
 from rosutil import fresh_domain, python_cmd, require_ros, start
 
@@ -49,9 +48,8 @@ def _assert_fields(msg, fields):
 
 @pytest.mark.parametrize("name", TYPES)
 def test_roundtrip_and_rosbags_agree(name):
+    from dps_bag.typestore import typestore
     from rclpy.serialization import deserialize_message, serialize_message
-
-    from dps_tools.typestore import typestore
 
     cls = _cls(name)
     fields = SAMPLES[name]
@@ -77,7 +75,7 @@ def test_roundtrip_and_rosbags_agree(name):
 
 
 def test_every_type_has_a_sample():
-    from dps_tools.typestore import DPS_TYPES
+    from dps_bag.typestore import DPS_TYPES
     assert sorted(DPS_TYPES) == TYPES
 
 

@@ -15,13 +15,15 @@ import math
 
 import numpy as np
 import pytest
-from scipy.linalg import expm, solve_discrete_are
-
 from dps_common.faults import Fault
-from dps_common.marine import NC_D, NC_M, wrap_angle
+from dps_common.marine import wrap_angle
 from dps_common.sensing import GnssFigures, GyroFigures, SensorFigures
+from dps_common.vessel import default_vessel
 from dps_control.observer import ObserverConfig, WaveFilterEKF
 from dps_sim.sensors import SensorModel
+from scipy.linalg import expm, solve_discrete_are
+
+VESSEL = default_vessel()
 
 DT = 0.1
 
@@ -128,7 +130,7 @@ def _steady_state_filter(cfg, fig, dt):
     w0 = np.array(cfg.wave_frequency)
     lam = np.array(cfg.wave_damping)
     kw = np.array(cfg.wave_motion_std) * deg * np.sqrt(4.0 * lam * w0)
-    Mi = np.linalg.inv(NC_M)
+    Mi = np.linalg.inv(VESSEL.M)
     i3, z = np.eye(3), np.zeros((3, 3))
     tb, tbeta = np.array(cfg.bias_time_s), np.array(fig.bias_time())
     A = np.block([
@@ -136,7 +138,7 @@ def _steady_state_filter(cfg, fig, dt):
         [-np.diag(w0 ** 2), -np.diag(2.0 * lam * w0), z, z, z, z],
         [z, z, z, z, i3, z],
         [z, z, z, -np.diag(1.0 / tb), z, z],
-        [z, z, z, Mi, -Mi @ NC_D, z],
+        [z, z, z, Mi, -Mi @ VESSEL.D, z],
         [z, z, z, z, z, -np.diag(1.0 / tbeta)]])
     Q = np.zeros((18, 18))
     Q[3:6, 3:6] = np.diag(kw ** 2)
@@ -230,7 +232,8 @@ def test_bias_estimate_converges_to_a_constant_applied_load():
 
 def test_drift_through_a_dropout_stays_within_the_predicted_bound():
     """Closed loop case 1 (RAFC on the observer), DGNSS out for 60 s at station keeping."""
-    from dps_tools.scenario import run_core, scenario
+    from dps_loop.core import run_core
+    from dps_loop.scenario import scenario
     t0, t1 = 200.0, 260.0
     sc = scenario("case1", measurement="observer",
                   faults=(Fault(time_s=t0, until_s=t1, sensor="gnss", mode="dropout"),))
@@ -261,8 +264,9 @@ def test_drift_through_a_dropout_stays_within_the_predicted_bound():
 
 def test_observer_stage_in_the_loop_filters_and_tracks():
     """Case 1 with sensors and observer: estimate near the truth, less thrust variation."""
-    from dps_tools.estimation import thrust_variation
-    from dps_tools.scenario import run_core, scenario
+    from dps_eval.estimation import thrust_variation
+    from dps_loop.core import run_core
+    from dps_loop.scenario import scenario
     n = 3000
     obs = run_core(scenario("case1", measurement="observer"), "rafc", seeds=(5,), n_steps=n)
     true = run_core(scenario("case1"), "rafc", seeds=(5,), n_steps=n)
@@ -282,7 +286,7 @@ def test_observer_stage_in_the_loop_filters_and_tracks():
 
 # ------------------------------------------------------------------------------ metrics
 def test_estimation_metrics_and_thrust_variation_on_known_signals():
-    from dps_tools.estimation import estimation_metrics, flag_windows, thrust_variation
+    from dps_eval.estimation import estimation_metrics, flag_windows, thrust_variation
     n = 1000
     t = np.arange(n) * DT
     eta = np.zeros((n, 3))
@@ -311,7 +315,7 @@ def test_estimation_metrics_and_thrust_variation_on_known_signals():
 
 
 def test_observer_comparison_pairs_seeds_and_gives_the_factor():
-    from dps_tools.observed import observer_comparison
+    from dps_eval.observer_compare import observer_comparison
 
     def m(seed, fluct, tv, offset):
         return {"seed": seed, "fluctuation_m": {"mean": fluct},
@@ -340,12 +344,12 @@ def test_observer_comparison_pairs_seeds_and_gives_the_factor():
 def test_observer_for_sea_gives_the_defaults_for_the_table2_sea():
     """The shipped wave-model figures are the design calculation for case 1's sea at 20 deg.
 
-    observer_for_sea (dps_tools.observed, used by Level 3 on the observer) must give them
+    observer_for_sea (dps_loop.observation, used by Level 3 on the observer) must give them
     back (the defaults are rounded to two digits) and w0 = wp; another sea gives its own.
     """
+    from dps_loop.observation import observer_for_sea
     from dps_sim.environment import EnvironmentConfig
     from dps_sim.seastate import wave_motion_std
-    from dps_tools.observed import observer_for_sea
     table2 = EnvironmentConfig()
     tuned = observer_for_sea(table2, math.radians(20.0))
     shipped = ObserverConfig()
@@ -355,7 +359,7 @@ def test_observer_for_sea_gives_the_defaults_for_the_table2_sea():
         assert getattr(tuned, name) == getattr(shipped, name), name
     rough = EnvironmentConfig(hs=5.7, wp=0.45, wave_direction_deg=90.0)
     other = observer_for_sea(rough, 0.0)
-    sx, sy, spsi = wave_motion_std(rough, NC_M, NC_D, 0.0)
+    sx, sy, spsi = wave_motion_std(rough, VESSEL.M, VESSEL.D, 0.0)
     assert other.wave_frequency == (0.45,) * 3
     assert other.wave_motion_std == pytest.approx((sx, sy, math.degrees(spsi)), rel=1e-12)
     assert other.wave_motion_std[1] > 10 * shipped.wave_motion_std[1]   # beam sea, 7x Hs

@@ -2,7 +2,7 @@
 
 One short lockstep run of case 1 with RAFC on the observer (sensor_node, observer_node,
 the controller remapped to state_estimate) and a DGNSS dropout from a parameter file; the
-recorded states, estimates and commands must equal dps_tools.scenario.run_core with
+recorded states, estimates and commands must equal dps_loop.core.run_core with
 measurement "observer" and the same fault, and the bag and metrics.json must hold what
 the issue asks for.
 """
@@ -11,7 +11,6 @@ import subprocess
 
 import numpy as np
 import pytest
-
 from rosutil import REPO, fresh_domain, require_ros, ros_env
 
 RUN_CASE = str(REPO / "scripts" / "run_case.sh")
@@ -43,9 +42,10 @@ def observer_run(request, tmp_path_factory):
 
 
 def test_lockstep_run_with_the_observer_equals_the_core_bit_for_bit(observer_run):
+    from dps_bag import read_topic_arrays
     from dps_common.faults import Fault
-    from dps_tools.bag import read_topic_arrays
-    from dps_tools.scenario import run_core, scenario
+    from dps_loop.core import run_core
+    from dps_loop.scenario import scenario
     bag = observer_run / "bag"
     n = int(round(DURATION / 0.1))
     sc = scenario("case1", measurement="observer",

@@ -15,7 +15,6 @@ import subprocess
 
 import numpy as np
 import pytest
-
 from rosutil import REPO, RosClient, executable, finish, fresh_domain, require_ros, ros_env, start
 
 RUN_CASE = str(REPO / "scripts" / "run_case.sh")
@@ -72,7 +71,7 @@ def test_run_case_outputs_and_progress(short_run):
 
 
 def test_bag_reads_back_with_rosbags_and_mcap_and_counts_match_publishers(short_run):
-    from dps_tools.bag import message_counts, read_raw, read_topic_arrays, verify
+    from dps_bag import message_counts, read_raw, read_topic_arrays, verify
     out, _ = short_run
     bag = out / "bag"
     by_rosbags = {t: len(v) for t, v in read_raw(bag).items()}
@@ -94,8 +93,9 @@ def test_bag_reads_back_with_rosbags_and_mcap_and_counts_match_publishers(short_
 
 
 def test_recorded_run_scores_like_the_core_run(short_run):
-    from dps_tools.scenario import run_core, scenario
-    from dps_tools.score import score_arrays
+    from dps_eval.score import score_arrays
+    from dps_loop.core import run_core
+    from dps_loop.scenario import scenario
     out, _ = short_run
     recorded = json.loads((out / "metrics.json").read_text())
     sc = scenario(1)
@@ -117,7 +117,7 @@ def test_recorded_run_scores_like_the_core_run(short_run):
 
 
 def test_replayed_states_drive_rafc_node_to_the_recorded_commands(short_run):
-    from dps_tools.bag import read_topic_arrays
+    from dps_bag import read_topic_arrays
     out, _ = short_run
     bag = out / "bag"
     recorded = read_topic_arrays(bag, "tau")
@@ -143,7 +143,7 @@ def test_replayed_states_drive_rafc_node_to_the_recorded_commands(short_run):
 
 
 def test_ctrl_c_leaves_a_complete_scoreable_bag(tmp_path):
-    from dps_tools.bag import message_counts, verify
+    from dps_bag import message_counts, verify
     out = tmp_path / "interrupted"
     env = ros_env(fresh_domain())
     proc = subprocess.Popen([RUN_CASE, "--out", str(out), "--duration", "8700"], env=env,
@@ -170,7 +170,7 @@ def test_ctrl_c_leaves_a_complete_scoreable_bag(tmp_path):
 
 def _once_per_stamp(bag, topic):
     """Return a topic's rows but the receive time, the first of each stamp (resends repeat)."""
-    from dps_tools.bag import read_topic_arrays
+    from dps_bag import read_topic_arrays
     rows = read_topic_arrays(bag, topic.lstrip("/"))
     stamp = rows.get("stamp_ns", rows.get("clock_ns"))
     _, first = np.unique(stamp, return_index=True)
@@ -200,7 +200,7 @@ def test_composed_run_equals_the_multi_process_run_bit_for_bit(short_run, tmp_pa
     sends state k again after 1 s of wall time without an answer, on a loaded machine) adds an
     identical copy of a message: rows are compared once per stamp.
     """
-    from dps_tools.bag import message_counts, verify
+    from dps_bag import message_counts, verify
     multi, _ = short_run
     out = tmp_path / "composed"
     res = _run_case(out, "--case", "1", "--controller", "rafc", "--seed", str(SEED),
@@ -219,7 +219,7 @@ def test_lean_run_leaves_out_only_the_mirrors(short_run, tmp_path):
     Every other recorded topic is field for field short_run's (once per stamp, as above) and
     metrics.json is the same but for the wall time.
     """
-    from dps_tools.bag import message_counts
+    from dps_bag import message_counts
     multi, _ = short_run
     out = tmp_path / "lean"
     res = _run_case(out, "--case", "1", "--controller", "rafc", "--seed", str(SEED),
@@ -318,7 +318,7 @@ def test_run_case_rejects_bad_arguments(tmp_path, args, needle):
 
 
 def _score(*args):
-    return subprocess.run([executable("dps_tools", "score"), *map(str, args)],
+    return subprocess.run([executable("dps_eval", "score"), *map(str, args)],
                           capture_output=True, text=True, timeout=120)
 
 
@@ -345,7 +345,7 @@ def test_scorer_refuses_missing_truncated_and_incomplete_bags(short_run, tmp_pat
     res = _score(cut)
     assert res.returncode == 2 and len(res.stderr.splitlines()) == 1 and mcap.name in res.stderr
     # a bag without the needed topics
-    from dps_tools.bag import BagWriter, read_raw
+    from dps_bag import BagWriter, read_raw
     only = tmp_path / "only_clock"
     raw = read_raw(out / "bag", ["/clock"])["/clock"]
     writer = BagWriter(only)
@@ -389,7 +389,7 @@ def test_compare_rejects_bad_arguments_before_any_run(tmp_path, args, needle):
 
 
 def test_compare_takes_steps_or_duration_not_both(tmp_path, capsys):
-    from dps_tools.compare import main
+    from dps_studies.compare import main
     assert main(["--core", "--steps", "5", "--duration", "1", "--out", str(tmp_path)]) == 2
     assert capsys.readouterr().err.strip() == "compare: --steps and --duration: give one"
 
@@ -431,7 +431,7 @@ def test_compare_raw_steps_core_and_ros_agree(tmp_path):
     recorded run scores exactly as the core run. The ROS runs are composed (compare.sh
     --composed, one process per run), which must not change a number either.
     """
-    from dps_tools.bag import read_topic_arrays
+    from dps_bag import read_topic_arrays
     env = ros_env(fresh_domain())
     tables = {}
     for mode in ("core", "ros"):
@@ -558,8 +558,8 @@ def test_an_external_controller_of_the_user_drives_the_run_and_is_scored(tmp_pat
     import sys
 
     from dps_control.paths import ReferenceGenerator
-    from dps_tools.scenario import scenario
-    from dps_tools.score import load_run
+    from dps_eval.score import load_run
+    from dps_loop.scenario import scenario
     spec = importlib.util.spec_from_file_location(
         "user_pd_controller", REPO / "examples" / "user_pd_controller.py")
     user = importlib.util.module_from_spec(spec)

@@ -5,7 +5,6 @@ realtime watchdog, and refusal of bad parameters.
 """
 import numpy as np
 import pytest
-
 from rosutil import RosClient, executable, finish, fresh_domain, require_ros, run_once, start
 
 
@@ -58,9 +57,9 @@ class Echo:
 
 
 def _core_trajectory(n, tau_for_step, seed, **env):
+    from dps_common.marine import observed_eta
     from dps_sim.environment import EnvironmentConfig
     from dps_sim.plant import Plant, PlantConfig
-    from dps_common.marine import observed_eta
     plant = Plant(PlantConfig(environment=EnvironmentConfig(**env)), [seed])
     etas, nus = [observed_eta(plant.eta[0])], [plant.nu[0].copy()]
     for k in range(n):

@@ -1,4 +1,4 @@
-"""recorder_node and dps_tools.bag: complete, ordered, lossless rosbag2/MCAP bags.
+"""recorder_node and dps_bag: complete, ordered, lossless rosbag2/MCAP bags.
 
 Complete rosbag2/MCAP bags on SIGINT and SIGTERM, splits that survive SIGKILL (and reindex),
 zero loss at ten times the nominal rates, files in log-time order with splits that do not
@@ -19,7 +19,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-
 from rosutil import executable, fresh_domain, python_cmd, require_ros, run_once, start
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"   # loopback only, this process too
@@ -224,7 +223,7 @@ def file_order_log_times(path):
 def check_order(bag):
     """Check each file of the bag is in log-time order read in file order, and no overlap.
 
-    File i ends no later than file i+1 starts (independent of dps_tools.bag.verify, which
+    File i ends no later than file i+1 starts (independent of dps_bag.verify, which
     says the same).
     """
     meta = yaml.safe_load((Path(bag) / "metadata.yaml").read_text())[
@@ -253,8 +252,8 @@ def closed_summary(err):
 
 def check_complete_bag(bag, want, compression="zstd"):
     """Every property of a finished bag; returns the metadata."""
-    from dps_tools.bag import message_counts, verify
-    from dps_tools.typestore import dps_msg_dir, typestore
+    from dps_bag import message_counts, verify
+    from dps_bag.typestore import dps_msg_dir, typestore
     bag = Path(bag)
     report = verify(bag)
     assert report["problems"] == [], report["problems"]
@@ -333,7 +332,7 @@ def check_complete_bag(bag, want, compression="zstd"):
 
 def check_sequences(bag, want):
     """Each topic holds messages 0..n-1 in order (step / stamp), read with rosbags."""
-    from dps_tools.bag import read_bag
+    from dps_bag import read_bag
     data = read_bag(bag)
     for topic, n in want.items():
         msgs = [m for _, m in data[topic]]
@@ -382,7 +381,7 @@ def test_sigint_leaves_complete_bag(ros, tmp_path):
     line, late, _ = closed_summary(err)
     assert f"{sum(counts.values())} messages" in line and "/state=400" in line
     # columnar access for the scorer
-    from dps_tools.bag import bag_summary, read_topic_arrays
+    from dps_bag import bag_summary, read_topic_arrays
     state = read_topic_arrays(bag, "state")
     assert state["eta"].shape == (400, 3) and state["tau"].shape == (400, 3)
     assert np.array_equal(state["step"], np.arange(400))
@@ -431,7 +430,7 @@ def test_size_splits_lose_nothing(ros, tmp_path):
 
 
 def test_sigkill_keeps_every_closed_split_and_reindex_rebuilds_metadata(ros, tmp_path):
-    from dps_tools.bag import BagError, bag_summary, message_counts, read_bag, verify
+    from dps_bag import BagError, bag_summary, message_counts, read_bag, verify
     domain = fresh_domain()
     bag = tmp_path / "bag"
     rec = recorder(domain, bag, "split_duration_s:=0.3", "custom_data:=[case=1, seed=4]")
@@ -491,7 +490,7 @@ def test_sigkill_keeps_every_closed_split_and_reindex_rebuilds_metadata(ros, tmp
     with pytest.raises(BagError, match="no metadata.yaml.*reindex") as exc:
         read_bag(copy)
     assert "\n" not in str(exc.value)
-    rc, out, err = run_once([executable("dps_tools", "reindex"), str(copy)], domain)
+    rc, out, err = run_once([executable("dps_bag", "reindex"), str(copy)], domain)
     assert rc == 0, err
     n_files = len(listed) + (1 if extra else 0)
     assert f"{sum(expected.values())} messages in {n_files} file(s)" in out
@@ -517,7 +516,7 @@ def test_keeps_up_at_ten_times_nominal_rates(ros, tmp_path):
     rc, out, err = rec.stop(signal.SIGINT)
     assert rc == 0, err[-800:]
     want = expected(counts)
-    from dps_tools.bag import verify
+    from dps_bag import verify
     report = verify(bag)
     assert report["counts"] == want, f"loss at 10x nominal: {result}"
     assert report["problems"] == []
@@ -636,11 +635,11 @@ def test_refuses_existing_non_empty_output(ros, tmp_path):
 
 
 # --------------------------------------------------------------------------------------------
-# dps_tools.bag without ROS: a bag written by BagWriter, and every kind of bad input
+# dps_bag without ROS: a bag written by BagWriter, and every kind of bad input
 # --------------------------------------------------------------------------------------------
 def _write_bag(path, n=60, **kwargs):
-    from dps_tools import bag as bags
-    from dps_tools.typestore import typestore
+    from dps_bag.typestore import typestore
+    import dps_bag as bags
     store = typestore()
     T = store.types
     writer = bags.BagWriter(path, **kwargs)
@@ -666,7 +665,7 @@ def _write_bag(path, n=60, **kwargs):
 
 
 def test_bag_roundtrip_arrays_and_splits(tmp_path):
-    from dps_tools import bag as bags
+    import dps_bag as bags
     bag = _write_bag(tmp_path / "b", split_duration_ns=200_000_000)
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert len(meta["files"]) == 3          # 0.6 s of messages in 0.2 s splits
@@ -693,7 +692,7 @@ def test_bag_roundtrip_arrays_and_splits(tmp_path):
 
 
 def test_bag_missing_path_and_not_a_bag(tmp_path):
-    from dps_tools import bag as bags
+    import dps_bag as bags
     with pytest.raises(bags.BagError, match="bag not found") as exc:
         bags.read_bag(tmp_path / "nope")
     assert str(tmp_path / "nope") in str(exc.value)
@@ -714,7 +713,7 @@ def test_bag_missing_path_and_not_a_bag(tmp_path):
 
 
 def test_bag_truncated_file_is_named(tmp_path):
-    from dps_tools import bag as bags
+    import dps_bag as bags
     bag = _write_bag(tmp_path / "t", n=200, split_duration_ns=1_000_000_000, chunk_size=2048)
     files = sorted(bag.glob("*.mcap"))
     assert len(files) == 2
@@ -744,7 +743,7 @@ def test_bag_truncated_file_is_named(tmp_path):
 
 
 def test_bag_lacking_topics_are_named(tmp_path):
-    from dps_tools import bag as bags
+    import dps_bag as bags
     bag = _write_bag(tmp_path / "l", n=5)
     with pytest.raises(bags.BagError) as exc:
         bags.read_bag(bag, ["state", "reference", "odom"])
@@ -755,14 +754,14 @@ def test_bag_lacking_topics_are_named(tmp_path):
 
 
 def test_bag_refuses_to_overwrite(tmp_path):
-    from dps_tools import bag as bags
+    import dps_bag as bags
     bag = _write_bag(tmp_path / "o", n=2)
     with pytest.raises(bags.BagError, match="not empty"):
         bags.BagWriter(bag)
 
 
 def test_bag_empty_bag_is_valid(tmp_path):
-    from dps_tools import bag as bags
+    import dps_bag as bags
     writer = bags.BagWriter(tmp_path / "e")
     meta = writer.close()
     assert meta["message_count"] == 0 and meta["relative_file_paths"] == ["e_0.mcap"]
@@ -775,7 +774,7 @@ def test_bag_empty_bag_is_valid(tmp_path):
 
 # --- order, splits and the reorder window (BagWriter with chosen arrival orders) --------------
 def _writer(path, **kwargs):
-    from dps_tools import bag as bags
+    import dps_bag as bags
     writer = bags.BagWriter(path, **kwargs)
     tids = [writer.add_topic(name, "std_msgs/msg/String") for name in ("/a", "/b")]
     return writer, tids
@@ -783,7 +782,7 @@ def _writer(path, **kwargs):
 
 def _string(i):
     """CDR of a std_msgs/String 'i' (content identifies the message)."""
-    from dps_tools.typestore import typestore
+    from dps_bag.typestore import typestore
     store = typestore()
     return bytes(store.serialize_cdr(store.types["std_msgs/msg/String"](data=str(i)),
                                      "std_msgs/msg/String"))
@@ -864,7 +863,7 @@ def test_splits_of_a_jittered_stream_are_ordered_and_do_not_overlap(tmp_path):
     on a quiet stretch): every file sorted, file i ends <= file i+1 starts, every message
     kept once, no late message.
     """
-    from dps_tools import bag as bags
+    import dps_bag as bags
     ms = 1_000_000
     rng = np.random.default_rng(7)
     writer, (a, b) = _writer(tmp_path / "j", reorder_window_ns=100 * ms,
@@ -901,9 +900,8 @@ def test_bag_yaml_has_no_anchors_or_aliases(tmp_path):
     (&id001) and aliases (*id001); metadata.yaml, the MCAP channel metadata and the embedded
     rosbag2 metadata are written without them.
     """
+    import dps_bag as bags
     from mcap.reader import make_reader
-
-    from dps_tools import bag as bags
     profile = bags.qos_dict(reliability="reliable", durability="transient_local")
     sample = {"a": [profile], "b": [profile]}
     assert "&id001" in yaml.safe_dump(sample), "the check below must be able to fail"
@@ -935,7 +933,7 @@ def test_reindex_and_baginfo_commands(tmp_path, capsys):
     reindex rebuilds a lost metadata.yaml; baginfo describes and verifies; bad input is one
     line, exit 2.
     """
-    from dps_tools.bag.cli import baginfo_main, reindex_main
+    from dps_bag.cli import baginfo_main, reindex_main
     bag = _write_bag(tmp_path / "r", split_duration_ns=200_000_000)
     original = yaml.safe_load((bag / "metadata.yaml").read_text())
     (bag / "metadata.yaml").unlink()

@@ -11,7 +11,6 @@ import subprocess
 
 import numpy as np
 import pytest
-
 from rosutil import REPO, RosClient, fresh_domain, require_ros, ros_env
 from test_recorder import _reap_children, expected, publish, recorder  # noqa: F401 (fixture)
 
@@ -27,16 +26,16 @@ TOPICS = {"/state": "dps_msgs/msg/VesselState", "/tau": "dps_msgs/msg/ControlFor
 
 @pytest.fixture(scope="module")
 def bag(tmp_path_factory):
-    """Write a 0.5 s bag with dps_tools.bag.BagWriter.
+    """Write a 0.5 s bag with dps_bag.BagWriter.
 
     N messages on each of four topics, step k at T0 + k * 10 ms (+ a few ns per topic, so the
     order across topics is fixed).
     """
     require_ros()
+    from dps_bag import BagWriter
+    from dps_bag.typestore import typestore
     from dps_common.topics import SUITE_TOPICS
-    from dps_tools.bag import BagWriter
     from dps_tools.recorder_node import qos_to_dict, suite_key
-    from dps_tools.typestore import typestore
     store = typestore()
     T = store.types
     path = tmp_path_factory.mktemp("replay") / "bag"
@@ -78,7 +77,7 @@ def bag(tmp_path_factory):
 
 
 def recorded(bag, topics=None):
-    from dps_tools.bag import read_raw
+    from dps_bag import read_raw
     return {t: [d for _, d in v] for t, v in read_raw(bag, topics).items()}
 
 
@@ -102,9 +101,8 @@ def listen(domain, topics, start_replay, enough=None, expect=None, timeout=120):
     listener then spins until expect(got). Either way, once the replay has ended, whatever
     is still queued is taken (so a message that should not have come is seen).
     """
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
     from dps_common.topics import message_class
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     got = {t: [] for t in topics}
     qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
                      reliability=ReliabilityPolicy.RELIABLE,
@@ -189,7 +187,7 @@ def test_topics_filter(bag):
 
 
 def test_start_offset_skips_the_beginning(bag):
-    from dps_tools.bag import read_raw
+    from dps_bag import read_raw
     domain = fresh_domain()
     got, rc, out, err = listen(domain, ["/state", "/tau"],
                                lambda: replay(bag, domain, "--topics", "state", "tau",
@@ -205,8 +203,8 @@ def test_start_offset_skips_the_beginning(bag):
 
 
 def test_clock_carries_recorded_times(bag):
-    from rosgraph_msgs.msg import Clock
     from rclpy.serialization import deserialize_message
+    from rosgraph_msgs.msg import Clock
     domain = fresh_domain()
     got, rc, out, err = listen(domain, ["/state", "/clock"],
                                lambda: replay(bag, domain, "--clock", "--rate", "5",

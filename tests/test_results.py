@@ -9,7 +9,6 @@ import re
 import subprocess
 
 import pytest
-
 from rosutil import REPO
 
 RESULTS = str(REPO / "scripts" / "results.sh")
@@ -77,7 +76,7 @@ def test_results_rejects_bad_arguments(tmp_path, args, needle):
 
 def test_jobs_in_worker_processes_give_the_serial_result():
     """run_all with two worker processes (multiprocessing.Pool) equals the serial run."""
-    from dps_tools.results import run_all
+    from dps_studies.results import run_all
     kw = dict(cases=[1], controllers=["pid", "rafc"], seeds=[0, 1], steps=60)
     serial, _ = run_all(jobs=1, **kw)
     pooled, _ = run_all(jobs=2, **kw)
@@ -94,7 +93,8 @@ def test_jobs_in_worker_processes_give_the_serial_result():
 def test_an_interrupt_ends_the_tool_in_one_line(tmp_path, monkeypatch, capsys, tool):
     """Ctrl-C while simulating: exit 130, one line saying what is kept, nothing written."""
     import signal
-    from dps_tools import compare, results
+
+    from dps_studies import compare, results
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
@@ -122,7 +122,7 @@ def test_the_summary_names_each_reproduced_ranking_in_the_papers_direction():
     Case 1's response times: the paper has RAFC 21 s against AFC 20 s, so a reproduced
     rafc - afc pair reads "afc < rafc"; rafc - fuzzy (21 against 24 s) reads "rafc < fuzzy".
     """
-    from dps_tools.results import _verdict_summary
+    from dps_studies.results import _verdict_summary
     rows = [{"a": "rafc", "b": "afc", "paper_diff": 1.0, "verdict": "reproduces"},
             {"a": "rafc", "b": "fuzzy", "paper_diff": -3.0, "verdict": "reproduces"},
             {"a": "afc", "b": "fuzzy", "paper_diff": -4.0, "verdict": "reversed"},

@@ -9,18 +9,26 @@ import math
 
 import numpy as np
 import pytest
-
 from dps_common import schema
-from dps_common.marine import (NC_D, NC_M, NC_TAU_MAX, Timing, VesselConfig,
-                               quaternion_to_yaw, wrap_angle, yaw_to_quaternion)
-from dps_control.controllers import GAINS, make_controller
+from dps_common.marine import (
+    Timing,
+    VesselConfig,
+    quaternion_to_yaw,
+    wrap_angle,
+    yaw_to_quaternion,
+)
+from dps_common.vessel import default_vessel
+from dps_control.controllers import CONTROLLERS, make_controller
+from dps_control.plugins import gains_class
 from dps_control.paths import PathConfig
 from dps_control.reference import ReferenceConfig
 from dps_sim.environment import EnvironmentConfig
 from dps_sim.plant import PlantConfig
 
+VESSEL = default_vessel()
+
 SETTINGS = [Timing, VesselConfig, PlantConfig, EnvironmentConfig, ReferenceConfig,
-            PathConfig, *set(GAINS.values())]
+            PathConfig, *{gains_class(c) for c in CONTROLLERS}]
 
 
 @pytest.mark.parametrize("cls", SETTINGS, ids=lambda c: c.__name__)
@@ -63,7 +71,7 @@ def test_plant_config_nests_the_environment_and_inherits_the_shared_settings():
     (ReferenceConfig, {"omega": [0.25, -1.0, 0.05]}, "omega = [0.25, -1.0, 0.05]: y must be > 0"),
     (PathConfig, {"path": "file"}, "PathConfig.path_file = '': give a CSV/YAML file"),
     (PathConfig, {"path": "case4"}, "must be one of case1, case2, case3, file"),
-    (GAINS["rafc"], {"hinf_gamma": [1.0, 1.0]}, "needs 3 numbers (surge, sway, yaw)"),
+    (gains_class("rafc"), {"hinf_gamma": [1.0, 1.0]}, "needs 3 numbers (surge, sway, yaw)"),
 ])
 def test_bad_values_give_one_line_naming_field_and_value(cls, values, message):
     with pytest.raises(schema.SettingError) as exc:
@@ -73,15 +81,15 @@ def test_bad_values_give_one_line_naming_field_and_value(cls, values, message):
 
 
 def test_integers_become_floats_and_flattened_matrices_are_reshaped():
-    cfg = schema.from_mapping(PlantConfig, {"dt": 1, "M": list(NC_M.ravel()),
+    cfg = schema.from_mapping(PlantConfig, {"dt": 1, "M": list(VESSEL.M.ravel()),
                                             "environment.hs": 2})
     assert isinstance(cfg.dt, float) and cfg.dt == 1.0
-    assert cfg.M.shape == (3, 3) and np.array_equal(cfg.M, NC_M)
+    assert cfg.M.shape == (3, 3) and np.array_equal(cfg.M, VESSEL.M)
     assert isinstance(cfg.environment.hs, float)
 
 
 def test_updated_validates_and_leaves_the_original():
-    g = GAINS["rafc"]()
+    g = gains_class("rafc")()
     new = schema.updated(g, {"kappa": 0.5})
     assert new.kappa == 0.5 and g.kappa == 0.3
     with pytest.raises(schema.SettingError, match="kappa"):
@@ -91,7 +99,7 @@ def test_updated_validates_and_leaves_the_original():
 
 
 def test_live_flags():
-    assert all(r.spec.live for g in GAINS.values() for r in schema.settings(g))
+    assert all(r.spec.live for c in CONTROLLERS for r in schema.settings(gains_class(c)))
     assert not any(r.spec.live for c in (Timing, VesselConfig, PlantConfig, ReferenceConfig)
                    for r in schema.settings(c))
 
@@ -153,8 +161,8 @@ def test_no_second_copy_of_the_shared_helpers_in_the_packages():
 
 
 def test_set_gains_applies_from_the_next_update_and_keeps_theta():
-    a = make_controller("rafc", NC_M, NC_D, NC_TAU_MAX)
-    b = make_controller("rafc", NC_M, NC_D, NC_TAU_MAX)
+    a = make_controller("rafc", VESSEL.M, VESSEL.D, VESSEL.tau_max)
+    b = make_controller("rafc", VESSEL.M, VESSEL.D, VESSEL.tau_max)
     args = ([1.0, -2.0, 0.05], [0.1, 0.0, 0.0], np.zeros(3), np.zeros(3))
     for _ in range(30):
         a.update(*args)
@@ -162,7 +170,8 @@ def test_set_gains_applies_from_the_next_update_and_keeps_theta():
     theta = a.theta.copy()
     a.set_gains(schema.updated(a.gains, {"kappa": 0.9, "wn": (0.3, 0.2, 0.1)}))
     assert np.array_equal(a.theta, theta), "the adaptive state is kept"
-    fresh = make_controller("rafc", NC_M, NC_D, NC_TAU_MAX, kappa=0.9, wn=(0.3, 0.2, 0.1))
+    fresh = make_controller("rafc", VESSEL.M, VESSEL.D, VESSEL.tau_max, kappa=0.9,
+                            wn=(0.3, 0.2, 0.1))
     assert np.array_equal(a.k_rc, fresh.k_rc) and np.array_equal(a.Kp, fresh.Kp)
     assert not np.array_equal(a.update(*args).tau, b.update(*args).tau)
     # a gain the law refuses leaves the controller as it was

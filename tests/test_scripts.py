@@ -5,7 +5,6 @@ And a bad command line is one line on stderr with exit 2 (bench.sh, which takes 
 import subprocess
 
 import pytest
-
 from rosutil import REPO
 
 SCRIPTS = REPO / "scripts"

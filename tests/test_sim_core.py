@@ -3,12 +3,19 @@ import math
 
 import numpy as np
 import pytest
-
-from dps_sim.environment import (Environment, EnvironmentConfig, pm_spectrum, sinc,
-                                 sinc_prime, wave_slots)
+from dps_common.marine import check_spd, rotation, saturate, wrap_angle
+from dps_common.vessel import default_vessel
+from dps_sim.environment import (
+    Environment,
+    EnvironmentConfig,
+    pm_spectrum,
+    sinc,
+    sinc_prime,
+    wave_slots,
+)
 from dps_sim.plant import Plant, PlantConfig
-from dps_common.marine import (NC_D, NC_M, NC_TAU_MAX, check_spd, rotation, saturate,
-                            wrap_angle)
+
+VESSEL = default_vessel()
 
 OFF = EnvironmentConfig(enabled=False)
 SPEC_STD = np.array([1.5e5, 1.3e5, 4.8e6])          # spec section 3, psi = 20 deg
@@ -109,11 +116,11 @@ def test_wrap_angle_range():
 
 def test_saturate_clips_and_flags_per_dof():
     tau = np.array([[3e6, -1e6, -4e6], [0.0, 2.272e6, 5e6]])
-    sat, flag = saturate(tau, -NC_TAU_MAX, NC_TAU_MAX)
+    sat, flag = saturate(tau, -VESSEL.tau_max, VESSEL.tau_max)
     assert np.array_equal(sat, [[2.268e6, -1e6, -3.674e6], [0.0, 2.272e6, 3.674e6]])
     # the one rule: at or beyond a limit is saturated (2.272e6 sits exactly on it)
     assert np.array_equal(flag, [[True, False, True], [False, True, True]])
-    sat, flag = saturate(np.nextafter(2.272e6, 0.0), -NC_TAU_MAX[1], NC_TAU_MAX[1])
+    sat, flag = saturate(np.nextafter(2.272e6, 0.0), -VESSEL.tau_max[1], VESSEL.tau_max[1])
     assert not flag
     # asymmetric limits, scalar-shaped input
     sat, flag = saturate([1.0, -5.0, 2.0], [-1.0, -2.0, 3.0], [0.5, 2.0, 4.0])
@@ -128,7 +135,7 @@ def test_plant_saturates_and_reports():
     assert np.array_equal(p.last_saturated, [[True, False, True], [False, True, False]])
     assert np.array_equal(p.last_tau, applied)
     # the applied force is what was integrated: u after one step ~ dt X / M11
-    assert p.nu[0, 0] == pytest.approx(0.1 * 2.268e6 / NC_M[0, 0], rel=1e-3)
+    assert p.nu[0, 0] == pytest.approx(0.1 * 2.268e6 / VESSEL.M[0, 0], rel=1e-3)
     applied = p.step([0.0, 0.0, 0.0])          # (3,) broadcasts to the batch
     assert applied.shape == (2, 3) and not p.last_saturated.any()
     with pytest.raises(ValueError, match="finite"):
@@ -138,7 +145,7 @@ def test_plant_saturates_and_reports():
 
 
 def test_check_spd():
-    assert check_spd(NC_M, "M").shape == (3, 3)
+    assert check_spd(VESSEL.M, "M").shape == (3, 3)
     for bad in (np.diag([1.0, -1.0, 1.0]), [[1.0, 2.0], [0.0, 1.0]], np.ones((2, 3)),
                 [[1.0, np.nan], [np.nan, 1.0]]):
         with pytest.raises(ValueError, match="^Mx is not symmetric positive definite: ") as e:
@@ -152,7 +159,7 @@ def test_steady_surge_speed_equals_tau_over_d11():
     p = Plant(PlantConfig(dt=0.5, environment=OFF), seeds=[0])
     for _ in range(4000):                               # 2000 s = 19 time constants
         p.step([tau, 0.0, 0.0])
-    assert p.nu[0, 0] == pytest.approx(tau / NC_D[0, 0], rel=1e-3)
+    assert p.nu[0, 0] == pytest.approx(tau / VESSEL.D[0, 0], rel=1e-3)
     assert abs(p.nu[0, 1]) < 1e-12 and abs(p.nu[0, 2]) < 1e-15
     assert p.t == pytest.approx(2000.0) and p.k == 4000
 
@@ -162,7 +169,7 @@ def test_free_surge_decay_is_exponential():
     p = Plant(PlantConfig(environment=OFF), seeds=[0], nu0=[u0, 0.0, 0.0])
     traj = run(p, np.zeros(3), 3000)
     t = 0.1 * np.arange(3001)
-    lam = NC_D[0, 0] / NC_M[0, 0]
+    lam = VESSEL.D[0, 0] / VESSEL.M[0, 0]
     assert np.allclose(traj[:, 0, 3], u0 * np.exp(-lam * t), rtol=1e-9, atol=0)
     assert np.allclose(traj[:, 0, 0], u0 / lam * (1 - np.exp(-lam * t)), rtol=1e-9, atol=1e-12)
 
@@ -448,7 +455,8 @@ def test_wave_drift_long_crested_equals_level1_spectral_integral(theta):
     of the drift), one random frequency per bin: a Riemann sum, within 2 %.
     """
     from dataclasses import replace
-    from dps_tools.dnv_capability import TP_PER_TZ, wave_drift_load
+
+    from dps_studies.dnv_capability import TP_PER_TZ, wave_drift_load
     hs, tz = 3.1, 8.5
     cfg = EnvironmentConfig(wave_drift_enabled=True, hs=hs, wp=2 * math.pi / (TP_PER_TZ * tz),
                             n_directions=1, n_frequencies=200, freq_max_factor=20.0,
@@ -554,9 +562,9 @@ def test_uncertainty_bounded_seeded_and_spd():
     u = 0.2
     seeds = list(range(40))
     p = Plant(PlantConfig(uncertainty=u, environment=OFF), seeds=seeds)
-    nz_m, nz_d = NC_M != 0, NC_D != 0
-    fm = p.M_true[:, nz_m] / NC_M[nz_m]
-    fd = p.D_true[:, nz_d] / NC_D[nz_d]
+    nz_m, nz_d = VESSEL.M != 0, VESSEL.D != 0
+    fm = p.M_true[:, nz_m] / VESSEL.M[nz_m]
+    fd = p.D_true[:, nz_d] / VESSEL.D[nz_d]
     for f in (fm, fd):
         assert np.all((f >= 1 - u) & (f <= 1 + u))
         assert f.std() > 0.05                                # actually perturbed
@@ -568,7 +576,8 @@ def test_uncertainty_bounded_seeded_and_spd():
     assert np.array_equal(again.M_true[0], p.M_true[3])
     assert not np.array_equal(p.M_true[3], p.M_true[4])
     nominal = Plant(PlantConfig(environment=OFF), seeds=[3])
-    assert np.array_equal(nominal.M_true[0], NC_M) and np.array_equal(nominal.D_true[0], NC_D)
+    assert np.array_equal(nominal.M_true[0], VESSEL.M)
+    assert np.array_equal(nominal.D_true[0], VESSEL.D)
 
 
 # ------------------------------------------------------------------------- validation
@@ -577,7 +586,7 @@ PLANT_BAD = [
     ({"M": np.diag([1.0, -1.0, 1.0])}, "M"), ({"M": [[1.0, 0.5, 0], [0, 1, 0], [0, 0, 1]]}, "M"),
     ({"M": np.full((3, 3), np.nan)}, "M"), ({"M": np.eye(2)}, "M"),
     ({"D": np.diag([1.0, np.inf, 1.0])}, "D"),
-    ({"tau_min": NC_TAU_MAX}, "tau_min"), ({"tau_max": [1.0, 2.0]}, "tau_max"),
+    ({"tau_min": VESSEL.tau_max}, "tau_min"), ({"tau_max": [1.0, 2.0]}, "tau_max"),
     ({"tau_min": [np.nan, 0.0, 0.0]}, "tau_min"),
     ({"initial_eta": [0.0, np.nan, 0.0]}, "initial_eta"), ({"initial_nu": [0.0, 0.0]},
                                                              "initial_nu"),

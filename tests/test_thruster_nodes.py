@@ -2,7 +2,7 @@
 
 A short case-3 run by scripts/run_case.sh (controller, waypoint, thrust_allocator, plant,
 recorder as separate processes; the worst thruster fails at 10 s) equals the in-memory core
-run (dps_tools.scenario.run_core, actuation "thrusters") bit for bit: states, thrusters'
+run (dps_loop.core.run_core, actuation "thrusters") bit for bit: states, thrusters'
 state and commands; after the failure the failed thruster gives no thrust and the others
 re-allocate; metrics.json has the failure keys.
 """
@@ -12,7 +12,6 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
 from rosutil import REPO, executable, fresh_domain, require_ros, ros_env, run_once
 
 RUN_CASE = str(REPO / "scripts" / "run_case.sh")
@@ -46,9 +45,10 @@ def _first(arrays):
 
 
 def test_case3_ros_lockstep_equals_the_core_run_bit_for_bit(case3_run):
+    from dps_bag import read_topic_arrays
     from dps_common.thrusters import load_layout
-    from dps_tools.bag import read_topic_arrays
-    from dps_tools.scenario import run_core, scenario
+    from dps_loop.core import run_core
+    from dps_loop.scenario import scenario
     bag = case3_run / "bag"
     base = scenario(3)
     sc = replace(base, faults=tuple(replace(f, time_s=FAIL_AT) for f in base.faults))
@@ -113,11 +113,10 @@ def test_thrust_allocator_answers_each_step_once_and_a_repeat_again():
     """
     import time
 
-    from dps_msgs.msg import ControlForce, ThrusterCommand, ThrusterState
-
     from dps_common import topics
     from dps_common.thrusters import load_layout
     from dps_control.allocation import Allocator
+    from dps_msgs.msg import ControlForce, ThrusterCommand, ThrusterState
     from rosutil import RosClient, finish, start
     lay = load_layout(None)
     domain = fresh_domain()

@@ -9,13 +9,14 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
 from dps_common.faults import Fault
-from dps_common.marine import NC_D, NC_M
 from dps_common.thrusters import layout_from_mapping, load_layout
+from dps_common.vessel import default_vessel
 from dps_sim.environment import EnvironmentConfig
 from dps_sim.plant import PlantConfig
 from dps_sim.thrusters import ThrusterPlant
+
+VESSEL = default_vessel()
 
 CALM = PlantConfig(environment=EnvironmentConfig(enabled=False))
 
@@ -70,7 +71,7 @@ def test_propeller_speed_and_surge_follow_the_analytic_first_order_response():
     t = dt * np.arange(1, steps + 1)
     assert np.allclose(ns, n_c * (1 - np.exp(-t / T)), rtol=0, atol=1e-9)
     F = 2 * 31.2 * n_c ** 2
-    a, b = NC_D[0, 0] / NC_M[0, 0], 1.0 / NC_M[0, 0]
+    a, b = VESSEL.D[0, 0] / VESSEL.M[0, 0], 1.0 / VESSEL.M[0, 0]
 
     def part(c):  # response to e^{-c t} from rest
         return (np.exp(-c * t) - np.exp(-a * t)) / (a - c)
@@ -82,7 +83,7 @@ def test_propeller_speed_and_surge_follow_the_analytic_first_order_response():
     u = 0.0
     for k in range(steps):
         Fk = F * (1 - math.exp(-k * dt / T)) ** 2
-        u = (u - Fk / NC_D[0, 0]) * math.exp(-a * dt) + Fk / NC_D[0, 0]
+        u = (u - Fk / VESSEL.D[0, 0]) * math.exp(-a * dt) + Fk / VESSEL.D[0, 0]
         zoh[k] = u
     assert err < 1e-7 * np.max(u_exact), err
     assert np.max(np.abs(zoh - u_exact)) > 100 * err

@@ -1,6 +1,11 @@
+import sys
 from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from dps_control.laws import LAWS, node_name  # noqa: E402  (plain data, no numpy)
 
 package_name = "dps_control"
 
@@ -22,13 +27,10 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "rafc_node = dps_control.control_node:main_rafc",
-            "afc_node = dps_control.control_node:main_afc",
-            "fuzzy_node = dps_control.control_node:main_fuzzy",
-            "mcf_node = dps_control.control_node:main_mcf",
-            "pid_node = dps_control.control_node:main_pid",
+            *(f"{node_name(law)} = dps_control.control_node:main_{law}" for law in LAWS),
+            "control_node = dps_control.control_node:main",
             "waypoint_node = dps_control.waypoint_node:main",
-            "thrust_allocator = dps_control.thrust_allocator:main",
+            "thrust_allocator = dps_control.allocator_node:main",
             "observer_node = dps_control.observer_node:main",
         ],
     },

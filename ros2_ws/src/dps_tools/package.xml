@@ -3,7 +3,7 @@
 <package format="3">
   <name>dps_tools</name>
   <version>0.1.0</version>
-  <description>Scenarios, MCAP recorder, replay, scoring with the paper's metrics and plots for the DPS suite.</description>
+  <description>The ROS programs of the DPS suite: the MCAP recorder, replay, the run_case supervisor and composed runs.</description>
   <maintainer email="dps-maintainers@example.com">DPS suite maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -12,6 +12,9 @@
   <exec_depend>dps_msgs</exec_depend>
   <exec_depend>dps_sim</exec_depend>
   <exec_depend>dps_control</exec_depend>
+  <exec_depend>dps_bag</exec_depend>
+  <exec_depend>dps_loop</exec_depend>
+  <exec_depend>dps_eval</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

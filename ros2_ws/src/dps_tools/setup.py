@@ -17,17 +17,13 @@ setup(
     zip_safe=True,
     maintainer="DPS suite maintainers",
     maintainer_email="dps-maintainers@example.com",
-    description=("Scenarios, MCAP recorder, replay, scoring with the paper's metrics and plots "
-                 "for the DPS suite."),
+    description="The ROS programs of the DPS suite: recorder, replay, run_case, composed.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
             "recorder_node = dps_tools.recorder_node:main",
             "replay = dps_tools.replay:main",
-            "score = dps_tools.score:main",
             "run_case = dps_tools.run_case:main",
-            "reindex = dps_tools.bag.cli:reindex_main",
-            "baginfo = dps_tools.bag.cli:baginfo_main",
             "composed = dps_tools.composed:main",
         ],
     },

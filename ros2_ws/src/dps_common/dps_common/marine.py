@@ -1,12 +1,12 @@
-"""Northern Clipper data and the kinematic helpers every package shares (pure: numpy only).
+"""The settings every node shares and the kinematic helpers every package uses (pure).
 
 Frames (Fossen): earth-fixed NED eta = (x m north, y m east, psi rad from north), body FSD
 nu = (u m/s surge, v m/s sway, r rad/s yaw rate), tau = (X N, Y N, N N*m). SI, dimensional
 (spec section 2).
 
-The one place for: the vessel data and the settings every node shares (``Timing.dt``,
-``VesselConfig`` M, D and thrust limits), the rotation J(psi) and its application to
-vectors, angle wrapping, the saturation rule and yaw <-> quaternion.
+The one place for: the settings every node shares (``Timing.dt``, ``VesselConfig`` M, D and
+thrust limits, their defaults from the vessel file, dps_common.vessel), the rotation J(psi)
+and its application to vectors, angle wrapping, the saturation rule and yaw <-> quaternion.
 """
 from __future__ import annotations
 
@@ -15,31 +15,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dps_common.schema import setting
+from dps_common.schema import SettingError, setting
+from dps_common.vessel import default_vessel
 
-__all__ = ["NC_M", "NC_D", "NC_TAU_MAX", "NC_L", "NC_B", "NC_T", "NC_MASS", "DOFS",
-           "Timing", "VesselConfig", "rotation", "to_body", "to_earth", "wrap_angle",
-           "observed_eta", "saturate", "check_spd", "yaw_to_quaternion",
+__all__ = ["DEFAULT_DT", "DOFS", "Timing", "VesselConfig", "rotation", "to_body", "to_earth",
+           "wrap_angle", "observed_eta", "saturate", "check_spd", "yaw_to_quaternion",
            "quaternion_to_yaw"]
 
-#: Rigid-body plus added mass, kg, kg, kg*m^2.
-NC_M = np.diag([5.3122e6, 8.2831e6, 3.7454e9])
-#: Linear damping, N*s/m, N*s/m, N*m*s/rad.
-NC_D = np.array([[5.0242e4, 0.0, 0.0],
-                 [0.0, 2.7229e5, -4.3933e6],
-                 [0.0, -4.3933e6, 4.1894e8]])
-#: Thrust limits per DOF |tau_i| <= NC_TAU_MAX_i, N, N, N*m (eq. 4, SI not kN).
-NC_TAU_MAX = np.array([2.268e6, 2.272e6, 3.674e6])
-#: Main dimensions, m, and displaced mass, kg.
-NC_L = 82.0
-NC_B = 18.0
-NC_T = 4.6
-NC_MASS = 4.5915e6
+#: The suite's step, s (Timing.dt's default; every node and the in-memory loop).
+DEFAULT_DT = 0.1
 #: Names of the three body-frame degrees of freedom, in order.
 DOFS = ("surge", "sway", "yaw")
-
-for _a in (NC_M, NC_D, NC_TAU_MAX):
-    _a.setflags(write=False)
+_VESSEL = default_vessel()
 
 
 # ------------------------------------------------------------------------ shared settings
@@ -51,26 +38,28 @@ class Timing:
     (nodes check it against state stamps).
     """
 
-    dt: float = setting(0.1, "step of the plant, the controllers and the reference; every "
+    dt: float = setting(DEFAULT_DT, "step of the plant, the controllers and the reference; every "
                         "node of a run must use the same", "s", above=0.0, max=10.0)
 
 
 @dataclass
 class VesselConfig:
-    """Nominal vessel model shared by the plant and the controllers (Northern Clipper)."""
+    """Nominal vessel model shared by the plant and the controllers.
 
-    M: np.ndarray = setting(NC_M, "inertia matrix M (rigid body plus added mass), row-major "
+    The defaults are the suite's vessel file's (dps_common.vessel, the Northern Clipper).
+    """
+
+    M: np.ndarray = setting(_VESSEL.M, "inertia matrix M (rigid body plus added mass), row-major "
                             "3x3", "kg, kg*m, kg*m^2")
-    D: np.ndarray = setting(NC_D, "linear damping matrix D, row-major 3x3",
+    D: np.ndarray = setting(_VESSEL.D, "linear damping matrix D, row-major 3x3",
                             "N*s/m, N*s, N*m*s")
-    tau_max: tuple = setting(tuple(NC_TAU_MAX), "upper thrust limits per DOF (eq. 4)",
+    tau_max: tuple = setting(tuple(_VESSEL.tau_max), "upper thrust limits per DOF (eq. 4)",
                              "N, N, N*m", min=-1e10, max=1e10, elements=DOFS)
-    tau_min: tuple = setting(tuple(-NC_TAU_MAX), "lower thrust limits per DOF (eq. 4)",
+    tau_min: tuple = setting(tuple(-_VESSEL.tau_max), "lower thrust limits per DOF (eq. 4)",
                              "N, N, N*m", min=-1e10, max=1e10, elements=DOFS)
 
     def check(self):
         """M symmetric positive definite; tau_min < tau_max per DOF."""
-        from dps_common.schema import SettingError
         try:
             check_spd(self.M, "M")
         except ValueError as exc:

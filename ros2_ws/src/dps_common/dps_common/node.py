@@ -28,6 +28,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
+from dps_common import faults
 from dps_common import params as _params
 from dps_common.params import ParameterError
 from dps_common.stamps import check_step_stamp
@@ -155,7 +156,6 @@ class SuiteNode(Node):
         """
         from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 
-        from dps_common import faults
         desc = ParameterDescriptor(
             name="faults", type=ParameterType.PARAMETER_STRING_ARRAY, read_only=True,
             description="faults of the run, one 'key=value ...' string each (dps_common."

@@ -2,8 +2,8 @@
 
 Shared by the plant (dps_sim.thrusters integrates the thrusters' dynamics) and the thrust
 allocation (dps_control.allocation), so both read one description, from one YAML file a
-user can replace (``thrusters_file``; default: the Northern Clipper layout installed with
-dps_common, ``share/dps_common/config/northern_clipper_thrusters.yaml``).
+user can replace (``thrusters_file``; default: the layout of the suite's vessel file,
+dps_common/config/northern_clipper.yaml, whose ``thruster_layout`` a vessel file holds).
 
 Per thruster i (body FSD frame, origin at the point the vessel's M and D refer to):
 
@@ -22,7 +22,6 @@ the bad value.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,15 +29,14 @@ import numpy as np
 import yaml
 
 from dps_common import schema
+from dps_common.datafiles import DEFAULT_VESSEL_FILE, config_path
 from dps_common.schema import setting
 
-__all__ = ["TYPES", "DEFAULT_FILE", "ThrusterConfig", "ThrusterLayout", "ThrusterFileSettings",
+__all__ = ["TYPES", "ThrusterConfig", "ThrusterLayout", "ThrusterFileSettings",
            "default_layout_path", "load_layout", "layout_from_mapping", "force_matrix",
            "thrust_from_rpm", "rpm_from_thrust"]
 
 TYPES = ("tunnel", "main", "azimuth")
-#: Name of the default layout file (dps_common/config, installed to share/dps_common/config).
-DEFAULT_FILE = "northern_clipper_thrusters.yaml"
 #: Fixed force direction of the fixed types (rad from body +x towards +y).
 FIXED_ANGLE = {"tunnel": 0.5 * math.pi, "main": 0.0}
 
@@ -202,16 +200,8 @@ def rpm_from_thrust(K, T):
 
 
 def default_layout_path():
-    """Path of the default layout file: the source tree's, else the installed share one."""
-    here = Path(__file__).resolve().parents[1] / "config" / DEFAULT_FILE
-    if here.is_file():
-        return here
-    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
-        candidate = Path(prefix) / "share" / "dps_common" / "config" / DEFAULT_FILE
-        if prefix and candidate.is_file():
-            return candidate
-    raise ValueError(f"default thruster layout {DEFAULT_FILE} not found (dps_common/config "
-                     f"in the source tree or share/dps_common/config of AMENT_PREFIX_PATH)")
+    """Path of the file of the default layout: the suite's vessel file (dps_common.vessel)."""
+    return config_path(DEFAULT_VESSEL_FILE)
 
 
 def layout_from_mapping(data, source="<layout>"):
@@ -243,7 +233,7 @@ def layout_from_mapping(data, source="<layout>"):
 
 
 def load_layout(path=None):
-    """Load a layout file (YAML); None or '' loads the default (the Northern Clipper)."""
+    """Load a layout file, or a vessel file's layout (YAML); None or '' loads the default."""
     path = Path(path) if path else default_layout_path()
     try:
         text = path.read_text()
@@ -253,4 +243,6 @@ def load_layout(path=None):
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise ValueError(f"{path}: not valid YAML ({' '.join(str(exc).split())})") from None
+    if isinstance(data, dict) and "thruster_layout" in data:    # a vessel file
+        data = data["thruster_layout"]
     return layout_from_mapping(data, str(path))

@@ -16,8 +16,11 @@ Interop with rclpy's default QoS (reliable, volatile, keep-last 10) both ways:
 The path is latched (depth 1); /clock is published like the streams (a volatile or
 best-effort /clock reader, such as rclpy's time source, matches it).
 """
-from dps_common import stamps
+import importlib
+
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from dps_common import stamps
 
 STATE = "state"
 TAU = "tau"
@@ -93,12 +96,11 @@ SUITE_TOPICS = {
 
 def message_class(type_name):
     """Python class of a ROS type name such as 'dps_msgs/msg/VesselState'."""
-    import importlib
     package, kind, name = type_name.split("/")
     return getattr(importlib.import_module(f"{package}.{kind}"), name)
 
 
-# issue 11: sensors (dps_sim/sensor_node) and the observer (dps_control/observer_node)
+# sensors (dps_sim/sensor_node) and the observer (dps_control/observer_node)
 MEASUREMENT = "sensors/measurement"
 GNSS = "sensors/gnss"
 GYRO = "sensors/gyro"

@@ -47,7 +47,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-
 from dps_common.marine import DOFS, wrap_angle
 from dps_common.schema import setting
 from dps_common.thrusters import ThrusterLayout, rpm_from_thrust

@@ -21,7 +21,7 @@ law's state update of step k (adaptation, integrators) waits for the allocation 
 allocation is there, so the run stays deterministic.
 
 Parameters: `controller`, `dt`, `actuation`, the nominal vessel (`M`, `D`, `tau_max`,
-`tau_min`), the law's gains (dps_control.controllers.GAINS; live:
+`tau_min`), the law's gains (its class's gains_class; live:
 `ros2 param set /rafc_node kappa 0.5` applies from the next step, a bad value is refused
 with its reason) and `hold_time_s`
 (live), `body_frame`. Everything else is read-only.
@@ -30,22 +30,24 @@ with its reason) and `hold_time_s`
 from dataclasses import dataclass, make_dataclass
 
 import numpy as np
-from dps_msgs.msg import ControlForce, ControllerStatus, Reference, ThrustAllocation, VesselState
-from geometry_msgs.msg import WrenchStamped
-
 from dps_common import schema, topics
 from dps_common.marine import Timing, VesselConfig
 from dps_common.node import SuiteNode, run
 from dps_common.params import ParameterError
 from dps_common.schema import setting
-from dps_control.controllers import CONTROLLERS, GAINS, make_controller
+from dps_msgs.msg import ControlForce, ControllerStatus, Reference, ThrustAllocation, VesselState
+from geometry_msgs.msg import WrenchStamped
+
+from dps_control import laws
+from dps_control.controllers import CONTROLLERS, make_controller
+from dps_control.plugins import gains_class
 
 MAX_PENDING = 10000  # bound on buffered unpaired states/references
 
 
 @dataclass
 class ControlNodeSettings:
-    """Settings of the controller node itself (the law's gains are GAINS[controller])."""
+    """Settings of the controller node itself (the law's gains: its class's gains_class)."""
 
     hold_time_s: float = setting(1.0, "after a bad state, hold the last command this long, "
                                  "then command zero", "s", min=0.0, max=3600.0, live=True)
@@ -72,7 +74,7 @@ class ControlNode(SuiteNode):
     """Thin ROS wrapper of dps_control.controllers (one vessel)."""
 
     def __init__(self, default_controller="rafc", node_name=None, **node_kwargs):
-        super().__init__(node_name or f"{default_controller}_node", **node_kwargs)
+        super().__init__(node_name or laws.node_name(default_controller), **node_kwargs)
         # which law (and so which gains) is known only once `controller` is read
         chosen = self.declare_parameter("controller", default_controller).value
         self.undeclare_parameter("controller")
@@ -87,7 +89,8 @@ class ControlNode(SuiteNode):
         def build(gains):
             return make_controller(self.name, vessel.M, vessel.D, vessel.tau_max,
                                    vessel.tau_min, dt=self.dt, batch=1, gains=gains)
-        gains = self.declare_settings(GAINS[self.name], apply=self._set_gains, check=build)
+        gains = self.declare_settings(gains_class(self.name), apply=self._set_gains,
+                                      check=build)
         try:
             self.controller = build(gains)
         except ValueError as exc:
@@ -243,33 +246,23 @@ class ControlNode(SuiteNode):
 
 def _main(controller):
     """Entry point of <controller>_node."""
-    raise SystemExit(run(ControlNode, f"{controller}_node", None, default_controller=controller))
+    raise SystemExit(run(ControlNode, laws.node_name(controller), None,
+                         default_controller=controller))
 
 
-def main_rafc():
-    """Run rafc_node."""
-    _main("rafc")
+def main():
+    """Run control_node (the law is its parameter ``controller``, default rafc)."""
+    raise SystemExit(run(ControlNode, "control_node", None, default_controller="rafc",
+                         node_name="control_node"))
 
 
-def main_afc():
-    """Run afc_node."""
-    _main("afc")
-
-
-def main_fuzzy():
-    """Run fuzzy_node."""
-    _main("fuzzy")
-
-
-def main_mcf():
-    """Run mcf_node."""
-    _main("mcf")
-
-
-def main_pid():
-    """Run pid_node."""
-    _main("pid")
+def __getattr__(name):
+    """``main_<law>``: the entry point of each registered law's executable (setup.py)."""
+    law = name[len("main_"):] if name.startswith("main_") else None
+    if law in laws.LAWS:
+        return lambda: _main(law)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 if __name__ == "__main__":
-    main_rafc()
+    main()

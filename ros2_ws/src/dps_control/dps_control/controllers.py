@@ -37,20 +37,23 @@ from dataclasses import dataclass
 from typing import Dict
 
 import numpy as np
-
 from dps_common import schema
-from dps_common.marine import DOFS, VesselConfig, saturate, to_body, to_earth, wrap_angle
+from dps_common.marine import (DEFAULT_DT, DOFS, VesselConfig, saturate, to_body, to_earth,
+                                wrap_angle)
 from dps_common.schema import setting
 
-from . import fuzzy
+from dps_control import fuzzy
+from dps_control.laws import LAWS
+from dps_control.plugins import gains_class, law_class
 
 __all__ = [
-    "CONTROLLERS", "DOFS", "PAPER_DELTA_MAX", "ATTAINED_TOL", "ControlOutput", "GAINS", "PDGains",
+    "CONTROLLERS", "DOFS", "PAPER_DELTA_MAX", "ATTAINED_TOL", "ControlOutput", "PDGains",
     "IntegralGains", "AdaptiveGains", "RobustAdaptiveGains", "gains_for", "make_controller",
     "body_errors",
 ]
 
-CONTROLLERS = ("fuzzy", "mcf", "afc", "rafc", "pid")
+#: the registered laws (dps_control.laws), in table order
+CONTROLLERS = tuple(LAWS)
 #: Paper's projection bounds on the fuzzy consequents (N, N, N*m), section 4.3.
 PAPER_DELTA_MAX = (9.3435e6, 8.4121e6, 1.5025e7)
 
@@ -149,26 +152,23 @@ class RobustAdaptiveGains(AdaptiveGains):
                                 min=1e-3, max=1e3, live=True, elements=DOFS)
 
 
-#: Controller name -> its gains (settings dataclass): every gain and bound a node declares.
-GAINS = {"fuzzy": PDGains, "mcf": IntegralGains, "afc": AdaptiveGains,
-         "rafc": RobustAdaptiveGains, "pid": IntegralGains}
-
-
 def gains_for(name, gains=None, **overrides):
-    """Return the validated gains of controller ``name``.
+    """Return the validated gains of controller ``name`` (a registered law or module:Class).
 
     ``gains`` (an instance) or the defaults, with ``overrides`` (field names, e.g. kappa=0.5,
     wn=(0.2, 0.2, 0.1)). SettingError (one line, a ValueError) names a bad value or an unknown
     gain.
     """
-    if not isinstance(name, str) or name not in GAINS:
-        raise ValueError(f"unknown controller {name!r}; expected one of {', '.join(CONTROLLERS)}")
-    cls = GAINS[name]
+    return _validated_gains(gains_class(name), name, gains, overrides)
+
+
+def _validated_gains(cls, owner, gains, overrides):
+    """Validate ``gains`` (an instance of ``cls``, or None: its defaults) with ``overrides``."""
     if gains is None:
-        return schema.from_mapping(cls, overrides, owner=name)
+        return schema.from_mapping(cls, overrides, owner=owner)
     if type(gains) is not cls:
-        raise ValueError(f"{name}: gains must be a {cls.__name__}, got {type(gains).__name__}")
-    return schema.updated(gains, overrides) if overrides else schema.validate(gains, name)
+        raise ValueError(f"{owner}: gains must be a {cls.__name__}, got {type(gains).__name__}")
+    return schema.updated(gains, overrides) if overrides else schema.validate(gains, owner)
 
 
 def _vessel(name, M, D, tau_max, tau_min):
@@ -205,6 +205,7 @@ class _Controller:
 
     name = "base"
     uses_fuzzy = True
+    gains_class = PDGains
 
     def __init__(self, vessel, dt, batch, gains):
         self.vessel = vessel
@@ -289,7 +290,7 @@ class _Controller:
         The adaptive state is kept. A gain the law refuses (e.g. Kd <= 0) raises SettingError
         and leaves the controller as it was.
         """
-        gains = gains_for(self.name, gains)
+        gains = _validated_gains(self.gains_class, self.name, gains, {})
         old = self.gains
         try:
             self._derive(gains)
@@ -389,6 +390,7 @@ class AFCController(_Controller):
 
     name = "afc"
     robust = False
+    gains_class = AdaptiveGains
 
     def __init__(self, vessel, dt, batch, gains):
         super().__init__(vessel, dt, batch, gains)
@@ -481,6 +483,7 @@ class RAFCController(AFCController):
 
     name = "rafc"
     robust = True
+    gains_class = RobustAdaptiveGains
 
 
 class MCFController(_Controller):
@@ -498,6 +501,7 @@ class MCFController(_Controller):
     """
 
     name = "mcf"
+    gains_class = IntegralGains
 
     def __init__(self, vessel, dt, batch, gains):
         super().__init__(vessel, dt, batch, gains)
@@ -546,6 +550,7 @@ class PIDController(_Controller):
 
     name = "pid"
     uses_fuzzy = False
+    gains_class = IntegralGains
 
     def _derive(self, gains):
         super()._derive(gains)
@@ -579,24 +584,16 @@ class PIDController(_Controller):
         self.z = self.z + to_earth(psi, np.where(blocked, 0.0, dzb))
 
 
-_CLASSES = {
-    "fuzzy": FuzzyController,
-    "mcf": MCFController,
-    "afc": AFCController,
-    "rafc": RAFCController,
-    "pid": PIDController,
-}
-
-
-def make_controller(name, M, D, tau_max, tau_min=None, dt=0.1, batch=1, gains=None,
+def make_controller(name, M, D, tau_max, tau_min=None, dt=DEFAULT_DT, batch=1, gains=None,
                     **overrides):
     """Build controller ``name`` for nominal M, D and limits (N, N, N*m).
 
-    ``gains``: an instance of ``GAINS[name]`` (default: its defaults); ``overrides`` change
+    ``name``: a registered law (dps_control.laws) or ``module:Class``; ``gains``: an
+    instance of its ``gains_class`` (default: its defaults); ``overrides`` change
     single gains by field name (e.g. ``kappa=0.5``, ``wn=(0.2, 0.2, 0.1)``). Raises
     ValueError (one line naming the bad value) for an unknown controller or gain, a
     non-finite or out-of-range value, and bounds with min >= max.
     """
     gains = gains_for(name, gains, **overrides)
     vessel = _vessel(name, M, D, tau_max, tau_min)
-    return _CLASSES[name](vessel, dt, batch, gains)
+    return law_class(name)(vessel, dt, batch, gains)

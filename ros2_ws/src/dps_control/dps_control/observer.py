@@ -57,11 +57,11 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-
 from dps_common import schema
-from dps_common.marine import DOFS, check_spd, wrap_angle
+from dps_common.marine import DEFAULT_DT, DOFS, check_spd, wrap_angle
 from dps_common.schema import setting
 from dps_common.sensing import SensorFigures
+from dps_common.vessel import default_vessel
 
 __all__ = ["ObserverConfig", "Estimate", "WaveFilterEKF", "N_STATES", "IXI1", "IXI2",
            "IETA", "IB", "INU", "IBETA", "wave_gain"]
@@ -161,15 +161,15 @@ class WaveFilterEKF:
     """The observer for B vessels (see the module docstring); nominal M, D (3, 3)."""
 
     def __init__(self, config: ObserverConfig | None = None,
-                 sensors: SensorFigures | None = None, M=None, D=None, dt=0.1, batch=1):
+                 sensors: SensorFigures | None = None, M=None, D=None, dt=DEFAULT_DT,
+                 batch=1):
         """Check the settings and the model; the filter starts at the first update."""
-        from dps_common.marine import NC_D, NC_M
         self.config = cfg = ObserverConfig() if config is None else config
         cfg.validate()
         self.sensors = fig = SensorFigures() if sensors is None else sensors
         fig.validate()
-        self.M = check_spd(NC_M if M is None else M, "observer M")
-        self.D = np.array(NC_D if D is None else D, dtype=float)
+        self.M = check_spd(default_vessel().M if M is None else M, "observer M")
+        self.D = np.array(default_vessel().D if D is None else D, dtype=float)
         if self.D.shape != (3, 3) or not np.all(np.isfinite(self.D)):
             raise ValueError(f"observer D must be a finite 3x3 matrix, got {self.D.tolist()}")
         if not (math.isfinite(dt) and dt > 0):

@@ -23,15 +23,15 @@ vessel `M`, `D` (dps_common.marine.VesselConfig), `earth_frame`.
 from dataclasses import dataclass
 
 import numpy as np
-from dps_msgs.msg import SensorMeasurement, VesselState
-from geometry_msgs.msg import WrenchStamped
-
 from dps_common import topics
 from dps_common.marine import Timing, VesselConfig
 from dps_common.node import SuiteNode, run
 from dps_common.params import ParameterError
 from dps_common.schema import setting
 from dps_common.sensing import SensorFigures
+from dps_msgs.msg import SensorMeasurement, VesselState
+from geometry_msgs.msg import WrenchStamped
+
 from dps_control.observer import ObserverConfig, WaveFilterEKF
 
 

@@ -26,9 +26,8 @@ from typing import NamedTuple
 
 import numpy as np
 import yaml
-
-from dps_common.schema import SettingError, setting
 from dps_common import yamlio
+from dps_common.schema import SettingError, setting
 
 from .reference import ReferenceModel
 
@@ -108,7 +107,7 @@ def case2_path():
 
 
 #: Case 3 (single-failure station keeping): the heading held, the paper's 20 deg, and the
-#: run length (the worst single thruster fails at half time, dps_tools.scenario).
+#: run length (the worst single thruster fails at half time, dps_loop.scenario).
 CASE3_HEADING_DEG = 20.0
 CASE3_DURATION_S = 3600.0
 

@@ -20,9 +20,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
 from dps_common import schema
-from dps_common.marine import wrap_angle
+from dps_common.marine import DEFAULT_DT, wrap_angle
 from dps_common.schema import setting
 
 __all__ = ["ReferenceConfig", "ReferenceModel"]
@@ -51,7 +50,7 @@ class ReferenceModel:
     as keywords (omega, zeta, v_max, r_max_deg, raw_steps).
     """
 
-    def __init__(self, dt=0.1, eta0=(0.0, 0.0, 0.0), config=None, **settings):
+    def __init__(self, dt=DEFAULT_DT, eta0=(0.0, 0.0, 0.0), config=None, **settings):
         if config is None:
             config = schema.from_mapping(ReferenceConfig, settings, owner="reference")
         elif settings:

@@ -14,15 +14,15 @@ numbers do not change. A repeat of the last state is answered with both referenc
 """
 from dataclasses import dataclass
 
-from dps_msgs.msg import Reference, VesselState
-from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Path
-
 from dps_common import topics
 from dps_common.marine import Timing, yaw_to_quaternion
 from dps_common.node import SuiteNode, run
 from dps_common.params import ParameterError
 from dps_common.schema import setting
+from dps_msgs.msg import Reference, VesselState
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+
 from dps_control.paths import PathConfig, PathError, ReferenceGenerator
 from dps_control.reference import ReferenceConfig
 

@@ -15,16 +15,16 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-
 from dps_common import schema
-from dps_common.marine import NC_B, NC_L, NC_T
 from dps_common.schema import setting
+from dps_common.vessel import default_vessel
 
 __all__ = ["EnvironmentConfig", "Environment", "WaveComponents", "WAVE_STREAM", "sinc",
            "sinc_prime", "pm_spectrum", "wave_drift_share", "wave_slots", "realise_waves",
            "normalize_seeds", "current_ramp"]
 
 WAVE_STREAM = 1
+_VESSEL = default_vessel()
 _SMALL = 1e-4          # |x| below this: series for sinc, sinc' (direct form error ~eps/|x|)
 _HALF_PI = 0.5 * math.pi
 
@@ -67,9 +67,9 @@ class EnvironmentConfig:
     wave_scale: float = setting(1.0, "scale factor on the wave loads", min=0.0, max=100.0)
     rho: float = setting(1025.0, "water density", "kg/m^3", above=0.0, max=2000.0)
     g: float = setting(9.81, "gravitational acceleration", "m/s^2", above=0.0, max=100.0)
-    L: float = setting(NC_L, "wave-load box length", "m", above=0.0, max=1000.0)
-    B: float = setting(NC_B, "wave-load box beam", "m", above=0.0, max=1000.0)
-    T: float = setting(NC_T, "wave-load box draught", "m", above=0.0, max=100.0)
+    L: float = setting(_VESSEL.length_m, "wave-load box length", "m", above=0.0, max=1000.0)
+    B: float = setting(_VESSEL.beam_m, "wave-load box beam", "m", above=0.0, max=1000.0)
+    T: float = setting(_VESSEL.draught_m, "wave-load box draught", "m", above=0.0, max=100.0)
     # wind
     wind_enabled: bool = setting(True, "wind loads on/off")
     wind_speed: float = setting(2.0, "mean wind speed", "m/s", min=0.0, max=100.0)
@@ -170,7 +170,7 @@ def wave_drift_share(k, draught):
     sin^2(a) per unit length of the waterline it turns to the waves (a: the angle between
     the waves' direction and the wall; Faltinsen 1990, ch. 5, with R = 1 for short waves).
     Used by the environment's wave drift (``wave_drift_enabled``) and by DP capability
-    Level 1 (dps_tools.dnv_capability.wave_drift_load).
+    Level 1 (dps_studies.dnv_capability.wave_drift_load).
     """
     return -np.expm1(-2.0 * np.asarray(k, dtype=float) * draught)
 

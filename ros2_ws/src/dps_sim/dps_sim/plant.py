@@ -19,7 +19,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
 from dps_common import schema
 from dps_common.marine import Timing, VesselConfig, check_spd, saturate
 from dps_common.schema import group, setting

@@ -45,11 +45,6 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from dps_msgs.msg import (ControlForce, EnvironmentForce, ThrusterCommand, ThrusterState,
-                          VesselState)
-from nav_msgs.msg import Odometry
-from rosgraph_msgs.msg import Clock
-
 from dps_common import faults as faultlib
 from dps_common import topics
 from dps_common.marine import observed_eta, yaw_to_quaternion
@@ -57,6 +52,16 @@ from dps_common.node import SuiteNode, run
 from dps_common.params import ParameterError
 from dps_common.schema import setting
 from dps_common.thrusters import ThrusterFileSettings
+from dps_msgs.msg import (
+    ControlForce,
+    EnvironmentForce,
+    ThrusterCommand,
+    ThrusterState,
+    VesselState,
+)
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+
 from dps_sim.plant import Plant, PlantConfig
 from dps_sim.thrusters import ThrusterPlant
 

@@ -24,10 +24,6 @@ the sensor dropouts are used, thruster faults ignored).
 """
 from dataclasses import dataclass
 
-from dps_msgs.msg import SensorMeasurement, VesselState
-from geometry_msgs.msg import PoseWithCovarianceStamped
-from sensor_msgs.msg import Imu
-
 from dps_common import faults as faults_mod
 from dps_common import topics
 from dps_common.marine import Timing, yaw_to_quaternion
@@ -35,6 +31,10 @@ from dps_common.node import SuiteNode, run
 from dps_common.params import ParameterError
 from dps_common.schema import setting
 from dps_common.sensing import SensorFigures
+from dps_msgs.msg import SensorMeasurement, VesselState
+from geometry_msgs.msg import PoseWithCovarianceStamped
+from sensor_msgs.msg import Imu
+
 from dps_sim.sensors import SensorModel
 
 UNMEASURED_VARIANCE = 1.0e6

@@ -24,10 +24,9 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-
 from dps_common import faults as faults_mod
 from dps_common import stamps
-from dps_common.marine import wrap_angle
+from dps_common.marine import DEFAULT_DT, wrap_angle
 from dps_common.sensing import SENSORS, SensorFigures, gauss_markov_phi
 
 from .environment import normalize_seeds
@@ -62,7 +61,8 @@ def dropout_windows(faults, sensor):
 class SensorModel:
     """The DGNSS and gyrocompass of B vessels (see the module docstring)."""
 
-    def __init__(self, figures: SensorFigures | None = None, seeds=(0,), faults=(), dt=0.1):
+    def __init__(self, figures: SensorFigures | None = None, seeds=(0,), faults=(),
+                 dt=DEFAULT_DT):
         """Check the figures, rates and faults; draw the initial biases.
 
         ``faults``: dps_common.faults.Fault entries (thruster ones are ignored); a sensor

@@ -29,7 +29,6 @@ commands again from where it is. Sensor faults are not the plant's and are ignor
 from __future__ import annotations
 
 import numpy as np
-
 from dps_common import faults as faultlib
 from dps_common.marine import wrap_angle
 from dps_common.thrusters import ThrusterLayout, load_layout

@@ -16,22 +16,30 @@ every other node is then asked to stop (the recorder drains and closes its bag) 
 exits 0, 1 (a node failed: its one-line reason last on stderr, prefixed with its node name)
 or 2 (bad arguments or parameters). Ctrl-C/SIGTERM stops every node the same way.
 """
-import importlib
 import sys
 
 from dps_common.cli import UsageError
+from dps_common.node import run_nodes
+from dps_control import laws
+from dps_control.allocator_node import ThrustAllocatorNode
+from dps_control.control_node import ControlNode
+from dps_control.observer_node import ObserverNode
+from dps_control.waypoint_node import WaypointNode
+from dps_sim.plant_node import PlantNode
+from dps_sim.sensor_node import SensorNode
+from dps_tools.recorder_node import RecorderNode
 
-#: component name (the executable's) -> (module, class, fixed keyword arguments)
+#: component name (the executable's) -> (node class, fixed keyword arguments)
 COMPONENTS = {
-    "plant_node": ("dps_sim.plant_node", "PlantNode", {}),
-    "waypoint_node": ("dps_control.waypoint_node", "WaypointNode", {}),
-    "thrust_allocator": ("dps_control.thrust_allocator", "ThrustAllocatorNode", {}),
-    "sensor_node": ("dps_sim.sensor_node", "SensorNode", {}),
-    "observer_node": ("dps_control.observer_node", "ObserverNode", {}),
+    "plant_node": (PlantNode, {}),
+    "waypoint_node": (WaypointNode, {}),
+    "thrust_allocator": (ThrustAllocatorNode, {}),
+    "sensor_node": (SensorNode, {}),
+    "observer_node": (ObserverNode, {}),
     # one EventsExecutor for all (see recorder_node's "Executors")
-    "recorder_node": ("dps_tools.recorder_node", "RecorderNode", {"events_executor": True}),
-    **{f"{c}_node": ("dps_control.control_node", "ControlNode", {"default_controller": c})
-       for c in ("rafc", "afc", "fuzzy", "mcf", "pid")},
+    "recorder_node": (RecorderNode, {"events_executor": True}),
+    **{laws.node_name(c): (ControlNode, {"default_controller": c}) for c in laws.LAWS},
+    "control_node": (ControlNode, {"default_controller": "rafc", "node_name": "control_node"}),
 }
 NAME = "composed"
 
@@ -61,17 +69,15 @@ def parse_segments(argv):
 
 def factory(component, node_args):
     """Return a callable creating ``component`` with its own command line ``node_args``."""
-    module, cls, fixed = COMPONENTS[component]
+    node_class, fixed = COMPONENTS[component]
 
     def make():
-        node_class = getattr(importlib.import_module(module), cls)
         return node_class(cli_args=list(node_args), use_global_arguments=False, **fixed)
     return make
 
 
 def main(argv=None):
     """Entry point of ``composed``."""
-    from dps_common.node import run_nodes
     argv = sys.argv[1:] if argv is None else argv
     try:
         segments = parse_segments(argv)

@@ -37,14 +37,14 @@ messages are recorded from the moment the new subscription matched it; its node 
 rclpy's "New subscription discovered ... requesting incompatible QoS" warning once, for the
 recorder's first subscription. Cost: one graph query per 50 ms tick.
 
-Storage (dps_tools.bag.BagWriter): <output>/<name>_0.mcap, <name>_1.mcap, ... and
+Storage (dps_bag.BagWriter): <output>/<name>_0.mcap, <name>_1.mcap, ... and
 metadata.yaml (rosbag2 Jazzy, version 9). log_time is the ROS receive time (system clock,
 from the rmw message info), publish_time the publisher's source timestamp. A topic enters
 the bag with its first message; its offered_qos_profiles are those of the publishers seen
 at that moment (what `ros2 bag record` stores) and its type hash the publisher's.
 
 Order: the executor drains one subscription at a time (up to 500 messages per callback),
-so messages reach the writer out of log-time order (issue 9 saw up to 177 ms in a case-1
+so messages reach the writer out of log-time order (measured: up to 177 ms in a case-1
 run). The writer's reorder buffer holds each message until the newest receive time seen, or
 the clock at the 50 ms timer, is `reorder_window_s` past it, then writes in log-time order.
 The buffer is bounded by time: it holds the messages received in the last
@@ -79,17 +79,21 @@ import sys
 import time
 from dataclasses import dataclass
 
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
-from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.parameter import Parameter
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
-                       ReliabilityPolicy)
-
+from dps_bag import BagError, BagWriter, check_output_dir, one_line, qos_dict
 from dps_common.node import SuiteNode, run, say
 from dps_common.params import ParameterError
 from dps_common.schema import setting
 from dps_common.topics import SUITE_TOPICS, message_class
-from dps_tools.bag import BagError, BagWriter, check_output_dir, one_line, qos_dict
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.parameter import Parameter
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    LivelinessPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
 
 NAME = "recorder_node"
 QUIET_S = 0.2       # drain ends once no message came for this long

@@ -27,14 +27,17 @@ subscribers have acknowledged every message, so none is lost when the process ex
 Bad input (missing or unreadable bag, unknown topic, rate <= 0, ...) prints one line and
 exits 2. SIGINT/SIGTERM end the replay with exit 0.
 """
-import math
 import faulthandler
+import math
 import signal
 import sys
 import time
 
-from dps_tools.bag import BagError, one_line, open_bag, resolve_topic
+from dps_bag import BagError, one_line, open_bag, resolve_topic
 from dps_common.cli import OneLineParser, UsageError, interrupt_on_signals
+from dps_common.topics import SUITE_TOPICS, message_class, publisher_qos
+
+from dps_tools.recorder_node import suite_key
 
 NAME = "replay"
 ACK_TIMEOUT_S = 120.0   # longest wait at the end for subscribers to acknowledge everything
@@ -71,8 +74,6 @@ def _publisher_qos(topic, recorded):
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosbags.interfaces import QosDurability, QosReliability
 
-    from dps_common.topics import SUITE_TOPICS
-    from dps_tools.recorder_node import suite_key
 
     key = suite_key(topic)
     suite = SUITE_TOPICS[key][1]() if key else None
@@ -100,8 +101,6 @@ def _plan(args):
 
     Returns (source, selected {topic: (type, qos list)}, first log time ns to replay).
     """
-    from dps_common.topics import message_class
-
     source = open_bag(args.bag)
     try:
         conns = {}
@@ -151,7 +150,6 @@ def _replay(args, argv_ros):
     from rclpy.duration import Duration
     from rclpy.signals import SignalHandlerOptions
 
-    from dps_common.topics import publisher_qos, message_class
 
     source, selected, first = _plan(args)
     rclpy.init(args=argv_ros, signal_handler_options=SignalHandlerOptions.NO)

@@ -27,14 +27,14 @@ t = ...: rafc_node: <reason>``, a node that failed ends the composed process, wh
 stops the others so the recorder closes its bag); the others are stopped, the partial run
 is still scored (``"partial": true``) and the exit code is 1.
 
-Case 3 (single-failure station keeping, dps_tools.scenario.case3_scenario) adds
+Case 3 (single-failure station keeping, dps_loop.scenario.case3_scenario) adds
 thrust_allocator between the controller and plant_node (actuation:=thrusters for both),
-holds (0 m, 0 m, 20 deg) and fails the worst single thruster (dps_tools.capability) at
+holds (0 m, 0 m, 20 deg) and fails the worst single thruster (dps_studies.capability) at
 ``--fail-at`` s (default 1800 s) of 3600 s; ``--thrusters FILE`` replaces the Northern
 Clipper layout, ``--thrusters`` on case 1 or 2 puts the thrusters in their loop too.
 ``--faults`` gives the run's faults (plant_node takes the thruster faults, sensor_node the
 sensor dropouts; on case 3 instead of its failure), so every campaign row has a command
-(dps_tools.campaign_report.reproduce_command). ``--lean`` leaves out the mirrors odom and
+(dps_studies.campaign_report.reproduce_command). ``--lean`` leaves out the mirrors odom and
 tau_wrench (plant_node odom_every:=0, the controller wrench_every:=0, not recorded): two
 messages fewer per step, the same trajectories and metrics. Ctrl-C stops every node, keeps
 a complete bag, scores it as partial and exits 130. Bad arguments: one line, exit 2.
@@ -45,13 +45,20 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
+from dps_common import faults as faultlib
 from dps_common import stamps
 from dps_common.cli import OneLineParser, UsageError, positive_number, repo_dir
-from dps_common.faults import format_fault
+from dps_common.faults import after_end, format_fault
+from dps_common.sensing import SENSORS
+from dps_common.thrusters import load_layout
+from dps_common.topics import ODOM, SUITE_TOPICS, WRENCH
 from dps_control.controllers import CONTROLLERS
 from dps_control.paths import case_duration
+from dps_eval import score
+from dps_loop.scenario import scenario
 
 NAME = "run_case"
 POLL_S = 0.2          # supervisor loop period (wall time)
@@ -156,7 +163,6 @@ def _check_fault_times(args):
     Case 3's own failure (1800 s) in a run cut short by --duration is the user's choice and
     stays allowed.
     """
-    from dps_common.faults import after_end
     if args.fail_at is not None and args.fail_at >= args.duration:
         raise UsageError(f"--fail-at '{args.fail_at:g}': at or after the end of the run "
                          f"({args.duration:g} s), the failure would never happen")
@@ -170,8 +176,6 @@ def _faults(args):
     """Return the Faults of ``--faults`` (None when not given), checked against the stages."""
     if args.faults is None:
         return None
-    from dps_common import faults as faultlib
-    from dps_common.sensing import SENSORS
     specs = [part.strip() for part in args.faults.split(";") if part.strip()]
     try:
         faults = faultlib.faults_from_list(specs, "--faults")
@@ -186,7 +190,6 @@ def _faults(args):
                              f"the sensors in the loop (--observer)")
     try:
         if args.actuation == "thrusters":
-            from dps_common.thrusters import load_layout
             faultlib.check_targets(faults, thrusters=load_layout(args.thrusters or "").m)
         faultlib.check_targets(faults, sensors=SENSORS)
     except ValueError as exc:
@@ -206,9 +209,6 @@ def thruster_setup(args):
     Case 3 fails its worst thruster at ``--fail-at`` (default 1800 s) unless ``--faults``
     gives the faults; cases 1 and 2 (``--thrusters``) run with ``--faults`` or none.
     """
-    from dataclasses import replace
-
-    from dps_tools.scenario import scenario
     changes = {"thrusters_file": args.thrusters or "", "actuation": "thrusters"}
     if args.faults is not None:
         changes["faults"] = args.faults
@@ -229,13 +229,35 @@ def _fault_parameter(faults, kind):
         if mine else []
 
 
+def observer_commands(commands, args, ros, executable, faults=()):
+    """Node commands of run_case with sensors and observer in the loop (``--observer``).
+
+    Adds sensor_node (seeded with the run's seed, answering every state; ``faults``: its
+    ``-p faults:=[...]`` arguments, the sensor dropouts of the run) and observer_node
+    before the plant, and remaps the controller's ``state`` to ``state_estimate``. The plant
+    still waits for three subscribers of ``state``: the recorder, the waypoint node and the
+    sensor node.
+    """
+    out = []
+    for label, name, cmd in commands:
+        if label == "controller":
+            cmd = [*cmd, "-r", "state:=state_estimate"]
+        if label == "plant":
+            out.append(("sensors", "sensor_node",
+                        [executable("dps_sim", "sensor_node"), *ros,
+                         "-p", f"seed:={args.seed}", *faults]))
+            out.append(("observer", "observer_node",
+                        [executable("dps_control", "observer_node"), *ros]))
+        out.append((label, name, cmd))
+    return out
+
+
 def lean_arguments():
     """Per node, the extra arguments of a lean run: the mirrors odom and tau_wrench left out.
 
     {"plant": odom_every:=0, "controller": wrench_every:=0, "recorder": every suite topic
     but the two}; also what bench/bench_loop.py runs its lean variants with.
     """
-    from dps_common.topics import ODOM, SUITE_TOPICS, WRENCH
     kept = ", ".join(f'"{t}"' for t in SUITE_TOPICS if t not in (ODOM, WRENCH))
     return {"plant": ["-p", "odom_every:=0"], "controller": ["-p", "wrench_every:=0"],
             "recorder": ["-p", f"topics:=[{kept}]"]}
@@ -294,7 +316,6 @@ def node_commands(args, out):
         nodes = [n for n in nodes if n[0] != "controller"]
     commands = nodes[:-1] + alloc + nodes[-1:]
     if args.observer:
-        from dps_tools.observed import observer_commands
         commands = observer_commands(commands, args, ros, executable,
                                      _fault_parameter(faults, "sensor"))
     return commands
@@ -530,7 +551,6 @@ class Supervisor:
 
 def _score(args, out, wall, partial):
     """Score the bag into out/ (metrics.json, metrics.md, figures); print the table."""
-    from dps_tools import score
     try:
         _, table = score.score_bag(out / "bag", out, args.case, args.controller, args.seed,
                                    wall_time_s=round(wall, 3), partial=partial,

@@ -1,0 +1,99 @@
+"""Where a result comes from: the machine, the git commit and the code that computed it (pure).
+
+- ``machine()``: CPU model, cores, OS, Python, numpy and scipy versions, one line;
+- ``git_commit(repo)``: HEAD and the tree of ros2_ws/src (the results cache's key), or HEAD
+  "with uncommitted changes" when the code that produces numbers (CODE_PATHS) differs;
+- ``git_version(repo)``: (commit, dirty) of the checkout, None where git cannot tell;
+- ``code_version()``: a hash of the suite's imported Python sources (every ``dps_*`` package
+  on sys.path but the generated dps_msgs), so a row or a cached result names its code.
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib
+import os
+import pkgutil
+import platform
+import subprocess
+from pathlib import Path
+
+from dps_common.cli import repo_dir
+
+__all__ = ["CODE_PATHS", "machine", "git_commit", "git_version", "code_version",
+           "suite_packages"]
+
+#: what produces the numbers: a change here makes a result "with uncommitted changes"
+CODE_PATHS = ("ros2_ws/src", "scripts", "requirements.lock")
+
+
+def machine() -> str:
+    """CPU model (lscpu), logical cores, OS and Python/numpy/scipy versions, one line."""
+    model = platform.processor() or "unknown CPU"
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, timeout=10).stdout
+        for line in out.splitlines():
+            if line.startswith("Model name:"):
+                model = line.split(":", 1)[1].strip()
+    except (OSError, subprocess.SubprocessError):
+        pass
+    versions = []
+    for name in ("numpy", "scipy"):
+        try:
+            versions.append(f"{name} {importlib.import_module(name).__version__}")
+        except ImportError:
+            versions.append(f"{name} not installed")
+    return (f"{model}, {os.cpu_count()} logical cores, {platform.system()} "
+            f"{platform.release()}, Python {platform.python_version()}, "
+            + ", ".join(versions))
+
+
+def git_commit(repo: Path) -> tuple[str, str]:
+    """Return the HEAD commit of ``repo`` and the tree hash of ros2_ws/src at HEAD.
+
+    The commit gets " with uncommitted changes" appended when the code that produces the
+    numbers (CODE_PATHS) differs from it; the tree hash is "" when the code is not clean. The
+    tree hash keys the job cache: commits of documents only keep it valid.
+    """
+    try:
+        def git(*a):
+            return subprocess.run(["git", "-C", str(repo), *a], capture_output=True, text=True,
+                                  timeout=10, check=True).stdout.strip()
+        head = git("rev-parse", "HEAD")
+        dirty = git("status", "--porcelain", "--untracked-files=all", "--", *CODE_PATHS)
+        tree = git("rev-parse", "HEAD:ros2_ws/src")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown (not a git work tree)", ""
+    if dirty:
+        return head + " with uncommitted changes", ""
+    return head, tree
+
+
+def git_version(repo=None):
+    """(commit, dirty) of the repository (None, None where git cannot tell)."""
+    repo = Path(repo) if repo else repo_dir()
+    try:
+        commit = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"],
+                                capture_output=True, text=True, timeout=30).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain", "--",
+                                "ros2_ws/src"], capture_output=True, text=True,
+                               timeout=30).stdout.strip() != ""
+    except (OSError, subprocess.SubprocessError):
+        return None, None
+    return (commit or None), (dirty if commit else None)
+
+
+def suite_packages():
+    """Names of the suite's Python packages on sys.path (``dps_*`` but dps_msgs), sorted."""
+    return sorted({m.name for m in pkgutil.iter_modules()
+                   if m.ispkg and m.name.startswith("dps_") and m.name != "dps_msgs"})
+
+
+def code_version():
+    """Hash (16 hex) of the sources of the suite's packages as imported (*.py, sorted)."""
+    h = hashlib.sha256()
+    for pkg in suite_packages():
+        root = Path(importlib.import_module(pkg).__file__).resolve().parent
+        for f in sorted(root.rglob("*.py")):
+            h.update(f"{pkg}/{f.relative_to(root).as_posix()}\n".encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]

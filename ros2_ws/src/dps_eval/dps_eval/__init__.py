@@ -1,0 +1,1 @@
+"""Scoring of DPS runs: metrics, station keeping, estimation, statistics and plots."""

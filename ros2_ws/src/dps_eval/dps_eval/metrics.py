@@ -1,0 +1,761 @@
+"""Scoring of one dynamic-positioning run (spec section 6, Tables 4 and 6 of the paper).
+
+Pure core: numpy (and scipy's Student-t quantile), no rclpy. Everything works on plain
+arrays so the same code scores the in-memory closed loop (``dps_loop.core.run_core``) and a
+replayed bag (``score.py``).
+
+Definitions (authoritative text: ../shared/design/rafc-spec.md section 6, beside the
+checkout). For every waypoint step k >= 1 and every earth axis a in {x, y} with
+``|r_k,a - r_k-1,a| >= min_step_m``, over the window ``W_k = [t_k, t_k+1)``:
+
+- ``y0`` is eta at the first sample of W_k (the sample at t_k);
+- ``yss`` is the mean of eta over the last ``settle_window_s`` (60 s) of W_k;
+- response time: time of the last sample of W_k with ``|eta - yss| > settle_frac |yss - y0|``,
+  minus t_k (0 when no sample is outside the band);
+- overshoot (``overshoot_m``, the textbook definition): ``max(0, max_W_k sign(step) (eta -
+  yss))``, against the value the response settles to;
+- overshoot against the raw waypoint (``overshoot_waypoint_m``): ``max(0, max_W_k sign(step)
+  (eta - r_k))``. A controller that settles off the waypoint in the step's direction (no
+  integral action, in a current) is charged its steady offset here on every such step;
+- signed settled offset (``settled_offset_m``): ``sign(step) (yss - r_k)`` (> 0: beyond the
+  waypoint in the step's direction);
+- fluctuation: half the peak-to-peak of eta over ``[t_k + fluct_start_s, t_k+1)``;
+- steady-state error: ``|yss - r_k|``.
+
+Disturbance attenuation (``disturbance_gain``, spec section 4), from the load the plant
+really applied, ``d = tau_wave + tau_wind + D_true nu_c`` (body frame, N, N, N*m; the plant
+obeys ``M nu_dot + D nu = tau + d``): the empirical L2 gain per DOF i,
+``sqrt(sum e_i^2 / sum d_i^2)``, over the samples of the settled windows
+``[t_k + fluct_start_s, end of W_k)`` of every row k with a scored step-axis pair (union over
+rows), where ``e = J(psi)^T (eta - r_k)`` is the body-frame error against the raw waypoint
+(heading error wrapped to (-pi, pi]). Units m/N (surge, sway) and rad/(N*m) (yaw). Samples
+whose d is unknown (NaN rows, e.g. the last state of a run) are left out.
+
+Choices where the spec is silent (kept deliberately simple, and reported per step):
+
+- Path times are on the same clock as ``t``. Row k of the path is active from ``time_s[k]``
+  until ``time_s[k+1]``; the last row until ``end_time`` (or ``t[-1]`` when not given). Rows
+  at or after ``end_time`` are not scored.
+- A window is scored only if it holds at least ``settle_window_s`` of data (sample count times
+  dt). This covers windows truncated by the end of the data (they are scored on the samples
+  that exist) as well as windows that are shorter than 60 s by design. Windows that begin
+  before the first sample are not scored either (no y0). Unscored step-axis pairs are listed
+  under ``"skipped"`` with a reason; they never enter the aggregates.
+- If the fluctuation interval holds no sample (window shorter than ``fluct_start_s``), the
+  step's ``fluctuation_m`` is None and the step is left out of the fluctuation aggregate only.
+- Aggregates are ``{"mean", "max", "n"}`` over scored step-axis pairs (``settled_offset_m``,
+  which is signed, also has ``"min"``); with n = 0 the mean and max are None (JSON null)
+  rather than NaN.
+- ``dt`` is the median sample spacing; it is used for the coverage test and as a time
+  tolerance (1e-6 dt) when comparing sample times with waypoint times. The sampling is
+  assumed uniform but small jitter does no harm.
+- Yaw: heading error ``wrap(psi - psi_k)`` against the raw waypoint heading active at each
+  sample, wrapped to (-pi, pi], over the samples with ``t >= t[0] + yaw_skip_s`` (and after
+  the first path row). Saturation fractions use every sample. Neither is cut at end_time.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+from dps_common.marine import rotation, saturate, wrap_angle
+from dps_control.laws import LAWS
+
+__all__ = [
+    "AXES",
+    "DOFS",
+    "METRIC_KEYS",
+    "GAIN_UNITS",
+    "GAIN_DEFINITION",
+    "LABELS",
+    "PAIRED_KEYS",
+    "PAPER_TABLES",
+    "PAPER_ORDER",
+    "compute_metrics",
+    "disturbance_gain",
+    "markdown_table",
+    "comparison_table",
+    "paired_differences",
+    "paired_markdown",
+    "wrap_angle",
+    "compared_values",
+]
+
+AXES = ("x", "y")
+#: body-frame degrees of freedom of the disturbance gain
+DOFS = ("surge", "sway", "yaw")
+#: per-step metrics aggregated over step-axis pairs, in report order
+METRIC_KEYS = ("response_time_s", "fluctuation_m", "overshoot_m", "overshoot_waypoint_m",
+               "settled_offset_m", "steady_state_error_m")
+#: SI units of disturbance_gain per DOF
+GAIN_UNITS = {"surge": "m/N", "sway": "m/N", "yaw": "rad/(N*m)"}
+GAIN_DEFINITION = (
+    "empirical L2 gain sqrt(sum e_i^2 / sum d_i^2) per body DOF i over the settled windows "
+    "[t_k + 120 s, end of W_k) of the scored waypoint steps (union over steps); "
+    "e = J(psi)^T (eta - r_k) the body-frame error against the raw waypoint, heading wrapped; "
+    "d = tau_wave + tau_wind + D_true nu_c the load the plant applied (M nu_dot + D nu = tau + d)")
+
+#: Paper values: Table 4 (case 1) and Table 6 (case 2). Table 6 has no RAFC overshoot; the
+#: text implies about 0.20 m, kept as None so it is never mistaken for a printed number.
+PAPER_TABLES: dict[str, dict[str, dict[str, float | None]]] = {
+    "case1": {
+        "fuzzy": {"response_time_s": 24.0, "fluctuation_m": 0.28, "overshoot_m": 0.31},
+        "mcf": {"response_time_s": 22.0, "fluctuation_m": 0.26, "overshoot_m": 0.27},
+        "afc": {"response_time_s": 20.0, "fluctuation_m": 0.25, "overshoot_m": 0.25},
+        "rafc": {"response_time_s": 21.0, "fluctuation_m": 0.21, "overshoot_m": 0.22},
+    },
+    "case2": {
+        "fuzzy": {"response_time_s": 21.0, "fluctuation_m": 0.26, "overshoot_m": 0.27},
+        "mcf": {"response_time_s": 19.0, "fluctuation_m": 0.25, "overshoot_m": 0.24},
+        "afc": {"response_time_s": 18.0, "fluctuation_m": 0.23, "overshoot_m": 0.22},
+        "rafc": {"response_time_s": 20.0, "fluctuation_m": 0.21, "overshoot_m": None},
+    },
+}
+
+#: Order in which the paper ranks its controllers (best first in Tables 4 and 6, roughly);
+#: pairs (a, b) of the paired statistics take a before b. PID is the project's extra.
+PAPER_ORDER = tuple(LAWS)
+
+#: table labels of the compared quantities
+LABELS = {
+    "response_time_s": "Response time (s)",
+    "fluctuation_m": "Fluctuation (m)",
+    "overshoot_m": "Overshoot vs settled value (m)",
+    "overshoot_waypoint_m": "Overshoot vs waypoint (m)",
+    "settled_offset_m": "Settled offset, signed (m)",
+    "steady_state_error_m": "Steady-state error (m)",
+    "disturbance_gain_surge": "L2 gain surge (m/MN)",
+    "disturbance_gain_sway": "L2 gain sway (m/MN)",
+    "disturbance_gain_yaw": "L2 gain yaw (mrad/(MN m))",
+    "yaw_rms_deg": "Yaw error RMS (deg)",
+    "yaw_max_deg": "Yaw error max (deg)",
+}
+
+
+# ----------------------------------------------------------------------------- validation
+def _array(name: str, value, ndim: int, cols: int | None = None, *, dtype=float) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=dtype)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: cannot convert to a {dtype.__name__} array ({exc})") from None
+    if arr.ndim != ndim or (cols is not None and arr.shape[-1] != cols):
+        want = "(N,)" if ndim == 1 else f"(N, {cols})"
+        raise ValueError(f"{name}: expected shape {want}, got {arr.shape}")
+    if arr.shape[0] == 0:
+        raise ValueError(f"{name}: empty")
+    if dtype is float and not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: contains NaN or inf")
+    return arr
+
+
+def _positive(name: str, value: float, *, allow_zero: bool = False) -> float:
+    v = float(value)
+    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        kind = "non-negative" if allow_zero else "positive"
+        raise ValueError(f"{name}: must be a finite {kind} number, got {value!r}")
+    return v
+
+
+def _validate(t, eta, path):
+    t = _array("t", t, 1)
+    if t.size < 2:
+        raise ValueError(f"t: need at least 2 samples, got {t.size}")
+    if np.any(np.diff(t) <= 0):
+        i = int(np.argmax(np.diff(t) <= 0))
+        raise ValueError(f"t: not strictly increasing at index {i + 1} ({t[i]!r} -> {t[i + 1]!r})")
+    eta = _array("eta", eta, 2, 3)
+    if eta.shape[0] != t.size:
+        raise ValueError(f"eta: {eta.shape[0]} rows but t has {t.size} samples")
+    path = _array("path", path, 2, 4)
+    if path.shape[0] > 1 and np.any(np.diff(path[:, 0]) <= 0):
+        i = int(np.argmax(np.diff(path[:, 0]) <= 0))
+        raise ValueError(f"path: time_s not strictly increasing at row {i + 1}")
+    return t, eta, path
+
+
+def _saturation(t, tau, saturated, tau_max):
+    n = t.size
+    if saturated is not None:
+        sat = np.asarray(saturated)
+        if sat.shape != (n, 3):
+            raise ValueError(f"saturated: expected shape ({n}, 3), got {sat.shape}")
+        if sat.dtype != bool:
+            if not np.all(np.isin(sat, (0, 1))):
+                raise ValueError("saturated: must be boolean (or 0/1)")
+            sat = sat.astype(bool)
+        return [float(f) for f in sat.mean(axis=0)]
+    if tau is not None and tau_max is not None:
+        tau = _array("tau", tau, 2, 3)
+        if tau.shape[0] != n:
+            raise ValueError(f"tau: {tau.shape[0]} rows but t has {n} samples")
+        tmax = np.broadcast_to(np.asarray(tau_max, dtype=float), (3,)) if np.ndim(tau_max) == 0 \
+            else np.asarray(tau_max, dtype=float)
+        if tmax.shape != (3,) or not np.all(np.isfinite(tmax)) or np.any(tmax <= 0):
+            raise ValueError(f"tau_max: expected 3 positive finite limits, got {tau_max!r}")
+        _, sat = saturate(tau, -tmax, tmax)       # the suite's one saturation rule
+        return [float(f) for f in sat.mean(axis=0)]
+    return None
+
+
+# ----------------------------------------------------------------------------- metrics
+def _aggregate(values: Sequence[float | None], with_min: bool = False) -> dict[str, Any]:
+    vals = [float(v) for v in values if v is not None]
+    if not vals:
+        out = {"mean": None, "max": None, "n": 0}
+        return {**out, "min": None} if with_min else out
+    out = {"mean": float(np.mean(vals)), "max": float(np.max(vals)), "n": len(vals)}
+    return {**out, "min": float(np.min(vals))} if with_min else out
+
+
+def _disturbance(value, n: int) -> np.ndarray:
+    """(N, 3) disturbance rows; NaN rows mean "unknown" (inf is an error)."""
+    try:
+        d = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"disturbance: cannot convert to a float array ({exc})") from None
+    if d.shape != (n, 3):
+        raise ValueError(f"disturbance: expected shape ({n}, 3), got {d.shape}")
+    if np.any(np.isinf(d)):
+        raise ValueError("disturbance: contains inf (use NaN rows for unknown samples)")
+    return d
+
+
+def disturbance_gain(t, eta, path, disturbance, windows, *, t_tol: float = 0.0):
+    """Empirical L2 gain from the applied disturbance d to the body-frame error, per DOF.
+
+    t (N,) s; eta (N, 3) earth NED; path (M, 4) rows (time_s, x_m, y_m, psi_rad);
+    disturbance (N, 3) body frame N, N, N*m (NaN rows: unknown, left out); windows: list of
+    (t_start, t_end) half-open intervals, united. e = J(psi)^T (eta - r) with r the path row
+    active at each sample and the heading error wrapped. Returns None when no sample with a
+    known d lies in the windows, else {"surge", "sway", "yaw": gain (None where sum d_i^2 = 0),
+    "e_rms", "d_rms" (lists per DOF), "n_samples", "units", "definition"}.
+    """
+    t = np.asarray(t, dtype=float)
+    eta = np.asarray(eta, dtype=float)
+    path = np.asarray(path, dtype=float)
+    d = _disturbance(disturbance, t.size)
+    inside = np.zeros(t.size, dtype=bool)
+    for a, b in windows:
+        inside |= (t >= a - t_tol) & (t < b - t_tol)
+    inside &= np.all(np.isfinite(d), axis=1)
+    if not np.any(inside):
+        return None
+    row = np.searchsorted(path[:, 0], t[inside] + t_tol, side="right") - 1
+    r = path[np.maximum(row, 0), 1:4]
+    delta = eta[inside] - r
+    delta[:, 2] = wrap_angle(delta[:, 2])
+    e = np.einsum("nji,nj->ni", rotation(eta[inside, 2]), delta)   # J(psi)^T (eta - r)
+    dd = d[inside]
+    se, sd = np.sum(e ** 2, axis=0), np.sum(dd ** 2, axis=0)
+    n = int(np.count_nonzero(inside))
+    out: dict[str, Any] = {dof: (float(math.sqrt(se[i] / sd[i])) if sd[i] > 0 else None)
+                           for i, dof in enumerate(DOFS)}
+    out["e_rms"] = [float(v) for v in np.sqrt(se / n)]
+    out["d_rms"] = [float(v) for v in np.sqrt(sd / n)]
+    out["n_samples"] = n
+    out["units"] = dict(GAIN_UNITS)
+    out["definition"] = GAIN_DEFINITION
+    return out
+
+
+def compute_metrics(
+    t,
+    eta,
+    path,
+    *,
+    tau=None,
+    saturated=None,
+    tau_max=None,
+    yaw_skip_s: float = 900.0,
+    min_step_m: float = 1.0,
+    settle_frac: float = 0.05,
+    settle_window_s: float = 60.0,
+    fluct_start_s: float = 120.0,
+    end_time: float | None = None,
+    disturbance=None,
+) -> dict[str, Any]:
+    """Score one run. See the module docstring for the definitions and edge cases.
+
+    t (N,) s; eta (N, 3) earth NED (x m, y m, psi rad); path (M, 4) rows
+    (time_s, x_m, y_m, psi_rad). Optional ``saturated`` (N, 3) bool, or ``tau`` (N, 3) with
+    ``tau_max`` (3,) for the saturation fractions; optional ``disturbance`` (N, 3), the load
+    d the plant applied at each sample (body frame N, N, N*m; NaN rows unknown) for
+    ``disturbance_gain`` (None without it). Raises ValueError (one line) on bad input.
+    """
+    t, eta, path = _validate(t, eta, path)
+    yaw_skip_s = _positive("yaw_skip_s", yaw_skip_s, allow_zero=True)
+    min_step_m = _positive("min_step_m", min_step_m)
+    settle_frac = _positive("settle_frac", settle_frac)
+    settle_window_s = _positive("settle_window_s", settle_window_s)
+    fluct_start_s = _positive("fluct_start_s", fluct_start_s, allow_zero=True)
+    if end_time is not None:
+        end_time = float(end_time)
+        if not math.isfinite(end_time):
+            raise ValueError(f"end_time: must be finite, got {end_time!r}")
+    sat_frac = _saturation(t, tau, saturated, tau_max)
+    if disturbance is not None:
+        disturbance = _disturbance(disturbance, t.size)
+
+    dt = float(np.median(np.diff(t)))
+    eps = 1e-6 * dt
+    t_end = float(t[-1]) if end_time is None else end_time
+    n_settle_s = settle_window_s - eps
+
+    per_step: list[dict[str, Any]] = []
+    skipped: list[dict[str, Any]] = []
+    n_rows = path.shape[0]
+    for k in range(1, n_rows):
+        t_k = float(path[k, 0])
+        if t_k >= t_end - eps:
+            break  # this row and all later rows start after the scored horizon
+        t_next = float(path[k + 1, 0]) if k + 1 < n_rows else t_end
+        t_next = min(t_next, t_end)
+        for a, axis in enumerate(AXES):
+            step = float(path[k, 1 + a] - path[k - 1, 1 + a])
+            if abs(step) < min_step_m - 1e-9:
+                continue
+            base = {"k": k, "axis": axis, "t_k": t_k, "step_m": step}
+            if t_k < t[0] - eps:
+                skipped.append({**base, "reason": "window starts before the first sample"})
+                continue
+            i0 = int(np.searchsorted(t, t_k - eps, side="left"))
+            i1 = int(np.searchsorted(t, t_next - eps, side="left"))  # half-open [t_k, t_next)
+            n = i1 - i0
+            if n * dt < n_settle_s:
+                skipped.append({**base, "reason": f"window holds {n * dt:.1f} s of data "
+                                                  f"(< settle_window_s = {settle_window_s:g} s)"})
+                continue
+            tw = t[i0:i1]
+            yw = eta[i0:i1, a]
+            r_k = float(path[k, 1 + a])
+            w_end = min(t_next, float(tw[-1]) + dt)  # effective end of the window's data
+            last = tw >= w_end - settle_window_s - eps
+            y0 = float(yw[0])
+            yss = float(np.mean(yw[last]))
+            outside = np.abs(yw - yss) > settle_frac * abs(yss - y0)
+            if np.any(outside):
+                i_last = int(np.flatnonzero(outside)[-1])
+                response = float(tw[i_last] - t_k)
+            else:
+                response = 0.0
+            sgn = float(np.sign(step))
+            overshoot = max(0.0, float(np.max(sgn * (yw - yss))))
+            overshoot_wp = max(0.0, float(np.max(sgn * (yw - r_k))))
+            fl = tw >= t_k + fluct_start_s - eps
+            fluct = 0.5 * float(np.ptp(yw[fl])) if np.any(fl) else None
+            per_step.append({
+                **base,
+                "t_end": w_end,
+                "truncated": bool(w_end < t_next - eps),
+                "r_m": r_k,
+                "y0_m": y0,
+                "yss_m": yss,
+                "response_time_s": response,
+                "overshoot_m": overshoot,
+                "overshoot_waypoint_m": overshoot_wp,
+                "settled_offset_m": sgn * (yss - r_k),
+                "fluctuation_m": fluct,
+                "steady_state_error_m": abs(yss - r_k),
+            })
+
+    out: dict[str, Any] = {key: _aggregate([s[key] for s in per_step],
+                                           with_min=key == "settled_offset_m")
+                           for key in METRIC_KEYS}
+    out["per_step"] = per_step
+    out["skipped"] = skipped
+
+    # disturbance attenuation over the settled windows, one per row with a scored pair
+    windows = {}
+    for s in per_step:
+        windows[s["k"]] = (s["t_k"] + fluct_start_s, s["t_end"])
+    out["disturbance_gain"] = (
+        None if disturbance is None else
+        disturbance_gain(t, eta, path, disturbance, list(windows.values()), t_tol=eps))
+
+    # yaw against the raw waypoint heading active at each sample
+    row = np.searchsorted(path[:, 0], t + eps, side="right") - 1
+    mask = (row >= 0) & (t >= t[0] + yaw_skip_s - eps)
+    if np.any(mask):
+        err = np.degrees(np.abs(wrap_angle(eta[mask, 2] - path[row[mask], 3])))
+        out["yaw_rms_deg"] = float(np.sqrt(np.mean(err ** 2)))
+        out["yaw_max_deg"] = float(np.max(err))
+    else:
+        out["yaw_rms_deg"] = None
+        out["yaw_max_deg"] = None
+    out["yaw_n"] = int(np.count_nonzero(mask))
+    out["saturation_fraction"] = sat_frac
+    out["sim_time_s"] = float(t[-1] - t[0])
+    out["dt_s"] = dt
+    return out
+
+
+# ----------------------------------------------------------------------------- tables
+def _fmt(v, digits: int = 3) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    a = abs(v)
+    if a != 0 and (a >= 1e4 or a < 10 ** -digits):
+        return f"{v:.{digits}g}"
+    return f"{v:.{digits}f}"
+
+
+def _mean_of(key):
+    return lambda m: (m.get(key) or {}).get("mean")
+
+
+def _gain_of(dof):
+    return lambda m: (m.get("disturbance_gain") or {}).get(dof)
+
+
+def _largest_offset(m):
+    return (m.get("settled_offset_m") or {}).get("max")
+
+
+#: quantities compared across controllers: (name, value of one run's metrics dict). Per run:
+#: the mean over step-axis pairs; yaw: the run's RMS; gains: the run's gain; the signed
+#: settled offset: the run's largest (its mean over steps in opposite directions cancels a
+#: constant offset such as the current's, which is what it is there to show).
+_COMPARE = (
+    ("response_time_s", _mean_of("response_time_s")),
+    ("fluctuation_m", _mean_of("fluctuation_m")),
+    ("overshoot_m", _mean_of("overshoot_m")),
+    ("overshoot_waypoint_m", _mean_of("overshoot_waypoint_m")),
+    ("settled_offset_m", _largest_offset),
+    ("steady_state_error_m", _mean_of("steady_state_error_m")),
+    ("yaw_rms_deg", lambda m: m.get("yaw_rms_deg")),
+    ("disturbance_gain_surge", _gain_of("surge")),
+    ("disturbance_gain_sway", _gain_of("sway")),
+    ("disturbance_gain_yaw", _gain_of("yaw")),
+)
+_GETTERS = dict(_COMPARE)
+#: display scale (SI value times this) and decimals in the tables
+_SHOW = {"response_time_s": (1.0, 1), "disturbance_gain_surge": (1e6, 3),
+         "disturbance_gain_sway": (1e6, 3), "disturbance_gain_yaw": (1e9, 3)}
+#: the paper's column each quantity is ranked against. The paper does not define its
+#: overshoot, so both overshoot variants are held against it.
+_PAPER_KEY = {"response_time_s": "response_time_s", "fluctuation_m": "fluctuation_m",
+              "overshoot_m": "overshoot_m", "overshoot_waypoint_m": "overshoot_m"}
+#: quantities with a direction (lower is better), hence in the paired statistics
+PAIRED_KEYS = tuple(k for k, _ in _COMPARE if k != "settled_offset_m")
+
+
+def _show(key, v, digits=None):
+    scale, d = _SHOW.get(key, (1.0, 3))
+    return _fmt(None if v is None else v * scale, d if digits is None else digits)
+
+
+def markdown_table(metrics: Mapping[str, Any],
+                   paper: Mapping[str, float | None] | None = None) -> str:
+    """Format one run's metrics as a markdown table.
+
+    With ``paper`` (e.g. PAPER_TABLES["case1"]["rafc"]) a "paper" column is added, placed on
+    the mean rows (the paper prints one number per metric; its overshoot, which it does not
+    define, stands beside both overshoot rows).
+    """
+    head = ["Metric", "mean", "max", "n"] + (["paper"] if paper is not None else [])
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for key in METRIC_KEYS:
+        agg = metrics.get(key) or {}
+        d = 1 if key == "response_time_s" else 3
+        peak = _fmt(agg.get("max"), d)
+        if key == "settled_offset_m":
+            peak += f" (min {_fmt(agg.get('min'), d)})"
+        row = [LABELS[key], _fmt(agg.get("mean"), d), peak, str(agg.get("n", 0))]
+        if paper is not None:
+            pk = _PAPER_KEY.get(key)
+            row.append(_fmt(paper.get(pk), 0 if key == "response_time_s" else 2) if pk else "-")
+        lines.append("| " + " | ".join(row) + " |")
+    extra = ["-"] if paper is not None else []
+    yaw = ["Yaw error (deg), RMS / max", _fmt(metrics.get("yaw_rms_deg")),
+           _fmt(metrics.get("yaw_max_deg")), str(metrics.get("yaw_n", "-"))]
+    lines.append("| " + " | ".join(yaw + extra) + " |")
+    gain = metrics.get("disturbance_gain")
+    for dof in DOFS:
+        key = f"disturbance_gain_{dof}"
+        value = None if not gain else gain.get(dof)
+        n = "-" if not gain else str(gain.get("n_samples"))
+        lines.append("| " + " | ".join([LABELS[key], _show(key, value), "", n] + extra) + " |")
+    sat = metrics.get("saturation_fraction")
+    sat_s = "-" if sat is None else " / ".join(f"{100 * f:.1f} %" for f in sat)
+    lines.append("| " + " | ".join(["Saturated time X / Y / N", sat_s, "", ""] + extra) + " |")
+    row = ["Simulated time (s)", _fmt(metrics.get("sim_time_s"), 1), "", ""] + extra
+    lines.append("| " + " | ".join(row) + " |")
+    if gain:
+        lines.append("")
+        lines.append("L2 gain: " + gain.get("definition", GAIN_DEFINITION) +
+                     ". Shown in m/MN (surge, sway) and mrad/(MN m) (yaw).")
+    return "\n".join(lines) + "\n"
+
+
+def _case_key(case) -> str:
+    s = str(case).strip().lower().replace(" ", "").replace("_", "")
+    if s in ("1", "case1"):
+        return "case1"
+    if s in ("2", "case2"):
+        return "case2"
+    raise ValueError(f"case: expected 1, 2, 'case1' or 'case2', got {case!r}")
+
+
+def _spread(values: Sequence[float | None]) -> dict[str, Any]:
+    vals = np.array([v for v in values if v is not None], dtype=float)
+    if vals.size == 0:
+        return {"mean": None, "std": None, "min": None, "max": None, "n": 0}
+    std = float(np.std(vals, ddof=1)) if vals.size > 1 else 0.0
+    return {"mean": float(vals.mean()), "std": std, "min": float(vals.min()),
+            "max": float(vals.max()), "n": int(vals.size)}
+
+
+def _ordered(names) -> list[str]:
+    """Order controller names as PAPER_ORDER, any others after them in the given order."""
+    names = [str(n) for n in names]
+    return [n for n in PAPER_ORDER if n in names] + [n for n in names if n not in PAPER_ORDER]
+
+
+def _by_seed(runs: Sequence[Mapping[str, Any]], get) -> dict:
+    """Return {seed: value} of one controller's runs.
+
+    Keyed by list position where seeds are missing or repeated; runs whose value is None are
+    left out.
+    """
+    seeds = [m.get("seed") for m in runs]
+    if any(s is None for s in seeds) or len(set(seeds)) != len(seeds):
+        seeds = list(range(len(runs)))
+    return {s: get(m) for s, m in zip(seeds, runs) if get(m) is not None}
+
+
+def _t_quantile(p: float, df: int) -> float:
+    from scipy.stats import t as student_t
+    return float(student_t.ppf(p, df))
+
+
+def _verdict(paper_diff, ci, n):
+    if paper_diff is None:
+        return "paper: no value"
+    if paper_diff == 0:
+        return "paper: tie"
+    if ci is None:
+        return f"not shown (n = {n})"
+    lo, hi = ci
+    if lo > 0 or hi < 0:
+        return "reproduces" if (lo > 0) == (paper_diff > 0) else "reversed"
+    return "not shown"
+
+
+def paired_differences(results: Mapping[str, Sequence[Mapping[str, Any]]], case=None,
+                       level: float = 0.95, getters=None) -> dict[str, Any]:
+    """Paired differences between controllers over the same seeds (same seas).
+
+    For every quantity of PAIRED_KEYS (lower is better for each) and every pair (a, b) of
+    the controllers in ``results`` (a before b in PAPER_ORDER), the per-seed differences
+    ``a - b`` over the seeds both have: their mean, sample std, a two-sided ``level``
+    Student-t confidence interval (df = n - 1; None for n < 2), ``a_better`` (seeds with
+    a - b < 0) and, where the paper ranks both (``case`` given and both have a paper value
+    for the quantity), ``paper_diff`` (paper a - paper b), ``agree`` (seeds whose difference
+    has the paper's sign) and ``verdict``: "reproduces" (the interval excludes zero and has
+    the paper's sign), "reversed" (it excludes zero with the opposite sign), "not shown"
+    (it contains zero), "not shown (n = 1)", "paper: tie" or "paper: no value".
+    ``getters`` ({key: metrics -> value}, lower is better) replaces PAIRED_KEYS (case 3:
+    dps_studies.compare.CASE3_KEYS).
+    """
+    if not 0.0 < float(level) < 1.0:
+        raise ValueError(f"level: must be in (0, 1), got {level!r}")
+    paper_case = PAPER_TABLES[_case_key(case)] if case is not None else {}
+    names = _ordered(results)
+    out: dict[str, Any] = {
+        "method": f"paired Student t, two-sided {100 * level:g} % interval, df = n - 1",
+        "level": float(level),
+        "difference": "a - b per seed over the seeds both controllers ran (same seas); "
+                      "lower is better for every quantity, so a - b < 0 means a is better",
+        "metrics": {},
+    }
+    for key in (PAIRED_KEYS if getters is None else tuple(getters)):
+        get = _GETTERS[key] if getters is None else getters[key]
+        values = {c: _by_seed(results[c], get) for c in names}
+        rows = []
+        for i, a in enumerate(names):
+            for b in names[i + 1:]:
+                common = [s for s in values[a] if s in values[b]]
+                diffs = np.array([values[a][s] - values[b][s] for s in common], dtype=float)
+                n = int(diffs.size)
+                row: dict[str, Any] = {"a": a, "b": b, "n": n, "seeds": common,
+                                       "mean": float(diffs.mean()) if n else None,
+                                       "std": float(np.std(diffs, ddof=1)) if n > 1 else None,
+                                       "ci": None, "a_better": int(np.sum(diffs < 0))}
+                if n > 1:
+                    half = _t_quantile(0.5 + level / 2.0, n - 1) * row["std"] / math.sqrt(n)
+                    row["ci"] = [row["mean"] - half, row["mean"] + half]
+                pk = _PAPER_KEY.get(key)
+                if pk is not None and a in paper_case and b in paper_case:
+                    pa, pb = paper_case[a].get(pk), paper_case[b].get(pk)
+                    pd = None if pa is None or pb is None else float(pa - pb)
+                    row["paper_diff"] = pd
+                    row["agree"] = (None if not pd else int(np.sum(np.sign(diffs) ==
+                                                                    np.sign(pd))))
+                    row["verdict"] = _verdict(pd, row["ci"], n)
+                rows.append(row)
+        out["metrics"][key] = rows
+    return out
+
+
+def _ci_cell(key, row, count_key="a_better"):
+    if row["mean"] is None:
+        return "-"
+    cell = _show(key, row["mean"])
+    if row["ci"] is not None:
+        cell += f" [{_show(key, row['ci'][0])}, {_show(key, row['ci'][1])}]"
+    return cell + f" ({row[count_key]}/{row['n']})"
+
+
+def paired_markdown(paired: Mapping[str, Any]) -> str:
+    """Format the paired statistics of ``paired_differences`` as two markdown tables.
+
+    The paper's rankings with verdicts, then the project's other quantities for every pair.
+    """
+    level = 100 * paired.get("level", 0.95)
+    lines = [f"Paired differences a - b over the same seeds: mean [{level:g} % Student-t "
+             "interval] (seeds agreeing / seeds). A ranking of the paper **reproduces** only "
+             "where the interval excludes zero with the paper's sign; \"not shown\" where it "
+             "contains zero; \"reversed\" where it excludes zero with the opposite sign.", "",
+             "| Quantity | a - b | ours a - b [CI] (seeds with the paper's sign / n) | "
+             "paper a - b | verdict |", "|---|---|---|---|---|"]
+    tally = {}
+    for key in ("response_time_s", "fluctuation_m", "overshoot_m", "overshoot_waypoint_m"):
+        for row in paired["metrics"].get(key, []):
+            if "verdict" not in row:
+                continue
+            pd = row.get("paper_diff")
+            cell = _ci_cell(key, row, "agree") if row.get("agree") is not None else \
+                _ci_cell(key, row)
+            lines.append(f"| {LABELS[key]} | {row['a']} - {row['b']} | {cell} | "
+                         f"{_fmt(pd, 0 if key == 'response_time_s' else 2)} | "
+                         f"{row['verdict']} |")
+            tally.setdefault(key, []).append(row["verdict"])
+    lines.append("")
+    for key, verdicts in tally.items():
+        ranked = [v for v in verdicts if not v.startswith("paper:")]
+        lines.append(f"- {LABELS[key]}: {verdicts.count('reproduces')} of {len(ranked)} "
+                     f"ranked pairs reproduce, {verdicts.count('reversed')} reversed, "
+                     f"{sum(v.startswith('not shown') for v in ranked)} not shown")
+    others = [k for k in PAIRED_KEYS if k not in _PAPER_KEY]
+    lines += ["", "Other quantities (no paper value): mean a - b [interval] (seeds where a is "
+              "better / n).", "",
+              "| a - b | " + " | ".join(LABELS.get(k, "Yaw RMS (deg)") for k in others) + " |",
+              "|" + "---|" * (len(others) + 1)]
+    first = paired["metrics"].get(others[0], [])
+    for i, row0 in enumerate(first):
+        cells = [_ci_cell(k, paired["metrics"][k][i]) for k in others]
+        lines.append(f"| {row0['a']} - {row0['b']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def comparison_table(results: Mapping[str, Sequence[Mapping[str, Any]]], case,
+                     reference: str | None = None) -> tuple[str, dict]:
+    """Compare controllers over seeds beside the paper's values.
+
+    ``results`` maps controller name -> list of ``compute_metrics``/``score_arrays`` dicts
+    (one per seed, with ``seed`` for the pairing). For each quantity the per-run value is
+    the run's mean over step-axis pairs (yaw: the run's RMS; gains: the run's gain); the
+    tables give mean +- std [min, max] over seeds (sample std, 0 for a single seed) and the
+    paper's number for the case (``-`` where the paper has none, e.g. PID). ``reference``
+    names the reference mode for the title. Returns (markdown, json-able dict) with a
+    ranking (best first) of ours and the paper's per ranked metric and, under ``paired``,
+    the paired statistics (``paired_differences``).
+    """
+    ck = _case_key(case)
+    paper_case = PAPER_TABLES[ck]
+    if not results:
+        raise ValueError("results: empty (no controllers)")
+    data: dict[str, Any] = {"case": ck, "reference": reference, "controllers": {},
+                            "ranking": {}}
+    for name in _ordered(results):
+        runs = list(results[name])
+        if not runs:
+            raise ValueError(f"results[{name!r}]: no runs")
+        paper = paper_case.get(str(name).lower(), {})
+        entry = {"n_seeds": len(runs), "metrics": {}}
+        for key, get in _COMPARE:
+            s = _spread([get(m) for m in runs])
+            s["paper"] = paper.get(_PAPER_KEY[key]) if key in _PAPER_KEY else None
+            entry["metrics"][key] = s
+        sats = [m.get("saturation_fraction") for m in runs
+                if m.get("saturation_fraction") is not None]
+        entry["saturation_fraction_mean"] = (
+            [float(v) for v in np.mean(np.array(sats, dtype=float), axis=0)] if sats else None)
+        data["controllers"][str(name)] = entry
+    data["disturbance_gain_units"] = dict(GAIN_UNITS)
+    data["disturbance_gain_definition"] = GAIN_DEFINITION
+
+    for key in _PAPER_KEY:
+        ours = [(c, e["metrics"][key]["mean"]) for c, e in data["controllers"].items()
+                if e["metrics"][key]["mean"] is not None]
+        theirs = [(c, e["metrics"][key]["paper"]) for c, e in data["controllers"].items()
+                  if e["metrics"][key]["paper"] is not None]
+        data["ranking"][key] = {"ours": [c for c, _ in sorted(ours, key=lambda p: p[1])],
+                                "paper": [c for c, _ in sorted(theirs, key=lambda p: p[1])]}
+    data["paired"] = paired_differences(results, ck)
+
+    def cell(key, s):
+        if s["mean"] is None:
+            return "-"
+        return (f"{_show(key, s['mean'])} +- {_show(key, s['std'])} "
+                f"[{_show(key, s['min'])}, {_show(key, s['max'])}]")
+
+    title = {"case1": "Case 1 (paper Table 4)", "case2": "Case 2 (paper Table 6)"}[ck]
+    if reference:
+        title += f", {reference}"
+    main = [("response_time_s", True), ("fluctuation_m", True), ("overshoot_m", False),
+            ("overshoot_waypoint_m", True), ("settled_offset_m", False),
+            ("steady_state_error_m", False), ("yaw_rms_deg", False)]
+    head = ["Controller", "seeds"]
+    for key, with_paper in main:
+        head.append("Largest settled offset, signed (m)" if key == "settled_offset_m"
+                    else LABELS[key])
+        if with_paper:
+            head.append("paper overshoot" if key == "overshoot_waypoint_m" else "paper")
+    lines = [f"**{title}**: ours = mean +- std [min, max] over seeds of each run's mean over "
+             "step-axis pairs (settled offset: of each run's largest, > 0 beyond the "
+             "waypoint); paper = published value (the paper does not define its "
+             "overshoot: it stands beside the waypoint variant).", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for name, entry in data["controllers"].items():
+        row = [name, str(entry["n_seeds"])]
+        for key, with_paper in main:
+            s = entry["metrics"][key]
+            row.append(cell(key, s))
+            if with_paper:
+                row.append(_fmt(s["paper"], 0 if key == "response_time_s" else 2))
+        lines.append("| " + " | ".join(row) + " |")
+    lines += ["", "Disturbance attenuation: empirical L2 gain from the applied load d to the "
+              "body-frame error over the settled windows (definition in docs/results.md), "
+              "mean +- std [min, max] over seeds; saturated time per DOF (mean over seeds).",
+              "", "| Controller | " + " | ".join(LABELS[f"disturbance_gain_{d}"] for d in DOFS)
+              + " | Saturated X / Y / N |", "|---|---|---|---|---|"]
+    for name, entry in data["controllers"].items():
+        sat = entry["saturation_fraction_mean"]
+        sat_s = "-" if sat is None else " / ".join(f"{100 * f:.2f} %" for f in sat)
+        lines.append(f"| {name} | " + " | ".join(
+            cell(f"disturbance_gain_{d}", entry["metrics"][f"disturbance_gain_{d}"])
+            for d in DOFS) + f" | {sat_s} |")
+    lines.append("")
+    for key in _PAPER_KEY:
+        r = data["ranking"][key]
+        lines.append(f"- {LABELS[key]} ranking of the means, best first: ours "
+                     f"{', '.join(r['ours']) or '-'}; paper {', '.join(r['paper']) or '-'}")
+    if ck == "case2":
+        lines.append("- The paper's Table 6 has no RAFC overshoot "
+                     "(its text implies about 0.20 m).")
+    lines += ["", paired_markdown(data["paired"])]
+    return "\n".join(lines), data
+
+
+def compared_values(metrics: Mapping[str, Any]) -> dict[str, Any]:
+    """Return the compared quantities of one run's metrics dict ({name: value or None}).
+
+    The values the comparison tables and paired statistics use: per-step metrics as the
+    run's mean over step-axis pairs (the signed settled offset as the run's largest), yaw as
+    the run's RMS, the disturbance gains per DOF.
+    """
+    return {key: get(metrics) for key, get in _COMPARE}

@@ -1,0 +1,21 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>dps_eval</name>
+  <version>0.1.0</version>
+  <description>Scoring of DPS runs: the paper's metrics, station keeping, estimation, paired statistics and plots (no ROS).</description>
+  <maintainer email="dps-maintainers@example.com">DPS suite maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>dps_common</exec_depend>
+  <exec_depend>dps_bag</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,1 @@
+"""Studies over many runs: compare, results, campaigns and DP capability."""

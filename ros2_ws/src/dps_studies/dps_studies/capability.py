@@ -1,0 +1,389 @@
+"""Capability of a thruster layout: its attainable force set and the worst single failure.
+
+    python -m dps_studies.capability [--thrusters FILE] [--out FILE.md] [--simulate]
+                                   [--controller rafc] [--seed 0]
+    python -m dps_studies.capability --level1 --out DIR [--thrusters FILE] [--direction-step 10]
+                                   [--no-wave-drift]
+    python -m dps_studies.capability --level3 --out DIR [--controller rafc] [--step-deg 10]
+                                   [--duration S] [--workers N] [--thrusters FILE]
+                                   [--wave-drift] [--slow-drift] [--realisations N]
+                                   [--observer]
+
+(scripts/capability.sh writes docs/thrusters_capability.md with it.) Pure core: numpy,
+scipy's linear programming (HiGHS); no ROS.
+
+- Attainable set: every tau = B T with each thrust within its limits (azimuths: at their
+  best angle, their force within the disc or sector of their angle range, as the
+  allocation's polygons). Reported per DOF (largest +/- tau_j with the other two DOFs zero)
+  and as the largest scale s such that every corner of the paper's tau box
+  (+-2.268e6 N, +-2.272e6 N, +-3.674e6 N*m) times s is attainable (the box scaled to fit).
+- Holding margin against a load d: the largest lambda such that tau = -lambda d is
+  attainable (lambda >= 1: the thrusters can hold d; lambda - 1 is the reserve).
+- Worst single failure (the DP class 2 question) by the stated method: for each thruster,
+  the holding margin with that thruster unavailable against the mean environmental load at
+  the held pose of case 3 (current at full strength after its ramp plus the mean wind; the
+  first-order wave loads have zero mean). The worst is the smallest margin (ties: the lowest
+  index). ``--simulate`` checks it against the closed loop: one in-memory case-3 run per
+  failed thruster, the largest deviation after the failure.
+- ``--level1``: DP capability Level 1 in the manner of DNV-ST-0111 (dps_studies.dnv_capability)
+  written to DIR/level1.json and DIR/level1.png; the loads are wind, current and the mean
+  wave drift (``--no-wave-drift``: wind and current only).
+- ``--level3``: DP capability Level 3 (time-domain runs of the in-memory core with the
+  controller, the allocation and the thrusters; dps_studies.dnv_level3) on a Dask
+  LocalCluster of ``--workers`` processes, written to DIR/level3.json, DIR/level3.png and
+  DIR/level1_level3.png (both levels on one plot). Each finished direction is kept at once
+  in DIR/level3_directions/: an interrupted Level 3 (Ctrl-C, kill) ends with one line and
+  the same command resumes it, running only the directions not kept (same code, options
+  and layout). ``--wave-drift``: the runs simulate the mean wave drift too (off by default,
+  as in the paper's model); ``--slow-drift``: its slowly varying form (Newman's
+  approximation, whose mean is the mean drift; implies ``--wave-drift``).
+  ``--realisations N``: N wave realisations (seeds 0..N-1, one batch) per condition, held
+  when all are held (default 1: seed 0). ``--observer``: the
+  controller on the wave-filtering observer (sensors and observer, its wave model tuned to
+  each condition's sea) instead of the true state.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+from dps_common.cli import OneLineParser, UsageError, command_line, interrupt_on_signals
+from dps_common.faults import Fault
+from dps_common.marine import DOFS
+from dps_common.thrusters import load_layout
+from dps_common.vessel import default_vessel
+from dps_control.attainable import (
+    box_scale,
+    extreme_forces,
+    failure_margins,
+    holding_margin,
+    worst_single_failure,
+)
+from dps_control.controllers import CONTROLLERS
+from dps_eval.station import core_station_metrics
+from dps_loop.core import run_core
+from dps_loop.scenario import scenario
+from dps_sim.environment import EnvironmentConfig
+from dps_sim.seastate import mean_load
+
+from dps_studies.dnv_capability import level1, plot_level1
+from dps_studies.dnv_level3 import (
+    DEFAULT_DURATION_S,
+    Level3Criteria,
+    check_step,
+    level3,
+    level3_markdown,
+    plot_level3,
+    plot_levels,
+)
+
+__all__ = ["report", "main"]
+
+#: Level 3: the directory below --out where finished directions are kept (resume).
+KEEP_DIR = "level3_directions"
+
+
+# ------------------------------------------------------------------------------- report
+def _simulate(layout_file, controller, seed):
+    """{thruster: max deviation after the failure (m)} from in-memory case-3 runs."""
+    base = scenario(3, thrusters_file=layout_file or "")
+    out = {}
+    for i in range(len(load_layout(layout_file))):
+        sc = replace(base, faults=(Fault(time_s=base.faults[0].time_s, mode="zero",
+                                         thruster=i),))
+        run = run_core(sc, controller, [seed])
+        m = core_station_metrics(run, sc, load_layout(layout_file))
+        out[i] = m["failure"]["max_deviation_m"]
+        print(f"capability: failure of thruster {i}: max deviation "
+              f"{out[i]:.3f} m", file=sys.stderr, flush=True)
+    return out
+
+
+def report(layout_file=None, simulate=False, controller="rafc", seed=0, command=""):
+    """Markdown report of the layout's capability and the case-3 failure study."""
+    lay = load_layout(layout_file)
+    sc = scenario(3, thrusters_file=layout_file or "")
+    eta = np.array([0.0, 0.0, sc.path[0, 3]])
+    load = mean_load(sc.environment, eta)
+    lines = [f"# Thruster capability: {lay.name}", "",
+             f"Generated {time.strftime('%Y-%m-%d')} on {platform.node()} "
+             f"({platform.machine()}, Python {platform.python_version()}) by `{command}`.",
+             f"Layout file: `{Path(lay.source).name}`. Method: dps_studies/capability.py "
+             "(linear programs, scipy HiGHS).", "",
+             "## Thrusters", "", "| # | name | type | x (m) | y (m) | T_max (kN) |",
+             "|---|---|---|---|---|---|"]
+    for i, c in enumerate(lay.thrusters):
+        lines.append(f"| {i} | {c.name} | {c.type} | {c.x:g} | {c.y:g} | "
+                     f"{c.T_max / 1e3:.0f} |")
+    ext = extreme_forces(lay)
+    tau_box = default_vessel().tau_max
+    units = {"surge": ("MN", 1e6), "sway": ("MN", 1e6), "yaw": ("MN m", 1e6)}
+    lines += ["", "## Attainable set against the paper's tau box", "",
+              "Largest force per DOF with the other two DOFs zero (all thrusters available):",
+              "", "| DOF | largest + | largest - | paper box | attainable / box |",
+              "|---|---|---|---|---|"]
+    for j, dof in enumerate(DOFS):
+        u, s = units[dof]
+        hi, lo = ext[dof]
+        lines.append(f"| {dof} | {hi / s:.3f} {u} | {lo / s:.3f} {u} | +-{tau_box[j] / s:.3f}"
+                     f" {u} | {min(hi, -lo) / tau_box[j]:.2f} |")
+    s_box = box_scale(lay)
+    lines += ["", f"Largest fraction of the paper's box (every corner) that is attainable: "
+              f"s = {s_box:.3f}. The controllers' saturation box (eq. 4) is therefore far "
+              "larger than what these thrusters give in surge and sway, and smaller in yaw.",
+              "", "## Worst single failure (case 3)", "",
+              f"Held pose: (0 m, 0 m, {math.degrees(eta[2]):g} deg); mean environmental load "
+              f"(current at full strength + mean wind; first-order waves have zero mean): "
+              f"X = {load[0] / 1e3:.1f} kN, Y = {load[1] / 1e3:.1f} kN, "
+              f"N = {load[2] / 1e6:.3f} MN m.", "",
+              "Holding margin lambda: the largest multiple of that load the thrusters left can "
+              "hold (lambda >= 1: it is held, lambda - 1 in reserve). All thrusters: "
+              f"lambda = {holding_margin(lay, load):.2f}.", ""]
+    rows = failure_margins(lay, load)
+    worst = worst_single_failure(lay, load)
+    sims = _simulate(layout_file, controller, seed) if simulate else None
+    head = "| failed thruster | lambda | largest surge / sway / yaw left |"
+    sep = "|---|---|---|"
+    if sims is not None:
+        head += f" max deviation after the failure ({controller}, seed {seed}) |"
+        sep += "---|"
+    lines += [head, sep]
+    for i, lam in rows:
+        av = np.ones(lay.m, bool)
+        av[i] = False
+        e = extreme_forces(lay, av)
+        left = " / ".join(f"{min(e[d][0], -e[d][1]) / 1e6:.2f}" for d in DOFS)
+        mark = " **(worst)**" if i == worst else ""
+        row = f"| {i} {lay.names[i]}{mark} | {lam:.2f} | {left} MN, MN, MN m |"
+        if sims is not None:
+            row += f" {sims[i]:.3f} m |"
+        lines.append(row)
+    lines += ["", f"Case 3 fails thruster {worst} ({lay.names[worst]}) at t = "
+              f"{sc.faults[0].time_s:g} s (the smallest margin)."]
+    if sims is not None:
+        by_sim = max(sims, key=lambda i: (sims[i], -i))
+        same = "the same thruster" if by_sim == worst else f"thruster {by_sim} instead"
+        lines.append(f"Simulating each failure ({controller}, seed {seed}) ranks {same} "
+                     f"worst by the largest deviation after the failure.")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None):
+    """Command line (see the module docstring); bad input: one line, exit 2."""
+    interrupt_on_signals()   # Ctrl-C / kill -INT / kill: also when started in the background
+    ap = OneLineParser(prog="capability", description=__doc__.splitlines()[0])
+    ap.add_argument("--thrusters", default=None, help="layout YAML (default: Northern Clipper)")
+    ap.add_argument("--out", help="the report's FILE.md (default: stdout); --level1, "
+                                  "--level3: the output DIR")
+    ap.add_argument("--simulate", action="store_true",
+                    help="report: also run case 3 in memory with each thruster failing and "
+                         "rank the failures by the deviation they cause")
+    ap.add_argument("--controller", default=None,
+                    help="--simulate, --level3: the controller (default rafc)")
+    ap.add_argument("--seed", type=int, default=None,
+                    help="--simulate: the seed of the seas (default 0; Level 3 takes "
+                         "--realisations instead)")
+    ap.add_argument("--level1", action="store_true",
+                    help="DNV-ST-0111 Level 1 capability to --out DIR (level1.json/.png)")
+    ap.add_argument("--direction-step", type=float, default=None,
+                    help="--level1: direction step, deg (default 10, as Level 1 prescribes)")
+    ap.add_argument("--no-wave-drift", action="store_true",
+                    help="--level1: leave the mean wave drift out of the loads (wind and "
+                         "current only)")
+    ap.add_argument("--level3", action="store_true",
+                    help="DNV-ST-0111 Level 3 (time domain) to --out DIR (level3.json/.png)")
+    ap.add_argument("--step-deg", default=None,
+                    help="--level3: direction step, deg (a multiple of 10 dividing 360)")
+    ap.add_argument("--duration", default=None,
+                    help="--level3: run length, s (default 900: a third settling, then the "
+                         "evaluation window)")
+    ap.add_argument("--workers", default=None,
+                    help="--level3: Dask LocalCluster workers (default 2)")
+    ap.add_argument("--wave-drift", action="store_true",
+                    help="--level3: simulate the mean wave drift too (EnvironmentConfig."
+                         "wave_drift_enabled; Level 1 there then includes it)")
+    ap.add_argument("--slow-drift", action="store_true",
+                    help="--level3: simulate the slowly varying wave drift (Newman's "
+                         "approximation within each wave direction, its mean the mean "
+                         "drift; EnvironmentConfig.wave_drift_slowly_varying; implies "
+                         "--wave-drift)")
+    ap.add_argument("--observer", action="store_true",
+                    help="--level3: the controller on the wave-filtering observer (sensors "
+                         "and observer, tuned to each condition's sea) instead of the true "
+                         "state")
+    ap.add_argument("--realisations", default=None,
+                    help="--level3: wave realisations per condition (seeds 0..N-1), held "
+                         "when all are held (default 1)")
+    try:
+        args = _check_mode_options(ap.parse_args(argv))
+    except UsageError as exc:
+        print(f"capability: {exc}", file=sys.stderr)
+        return 2
+    command = command_line("scripts/capability.sh", argv)
+    if args.level3:
+        return _main_level3(args, command)
+    try:
+        if args.level1:
+            return _main_level1(args, command)
+        text = report(args.thrusters, args.simulate, args.controller, args.seed, command)
+    except ValueError as exc:
+        print(f"capability: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("capability: interrupted; nothing written", file=sys.stderr)
+        return 130
+    if args.out:
+        Path(args.out).write_text(text)
+        print(f"capability: wrote {args.out}")
+    else:
+        print(text)
+    return 0
+
+
+#: Options that only some modes take: (option, attribute, modes, default); given in another
+#: mode they are refused (one line), not ignored.
+_MODE_OPTIONS = (
+    ("--seed", "seed", ("simulate",), 0),
+    ("--controller", "controller", ("simulate", "level3"), "rafc"),
+    ("--direction-step", "direction_step", ("level1",), 10.0),
+    ("--no-wave-drift", "no_wave_drift", ("level1",), False),
+    ("--step-deg", "step_deg", ("level3",), "10"),
+    ("--duration", "duration", ("level3",), None),
+    ("--workers", "workers", ("level3",), "2"),
+    ("--wave-drift", "wave_drift", ("level3",), False),
+    ("--slow-drift", "slow_drift", ("level3",), False),
+    ("--realisations", "realisations", ("level3",), "1"),
+    ("--observer", "observer", ("level3",), False),
+)
+
+
+def _check_mode_options(args):
+    """Refuse an option its mode does not take (UsageError); fill in the defaults."""
+    if args.level1 and args.level3:
+        raise UsageError("--level1 and --level3: give one of them")
+    mode = ("level1" if args.level1 else "level3" if args.level3
+            else "simulate" if args.simulate else "report")
+    if args.simulate and mode != "simulate":
+        raise UsageError(f"--simulate cannot be combined with --{mode}")
+    for option, attr, modes, default in _MODE_OPTIONS:
+        value = getattr(args, attr)
+        if value is None or value is False:
+            setattr(args, attr, default)
+        elif mode not in modes:
+            raise UsageError(f"{option}: only with {' or '.join('--' + m for m in modes)}")
+    return args
+
+
+def _main_level1(args, command):
+    """Write DIR/level1.json and DIR/level1.png; bad input: one line, exit 2."""
+    if not args.out:
+        print("capability: --level1 needs --out DIR", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        print(f"capability: --out {args.out}: exists and is not a directory", file=sys.stderr)
+        return 2
+    try:
+        lay = load_layout(args.thrusters)
+        result = level1(lay, step_deg=args.direction_step, wave_drift=not args.no_wave_drift)
+    except ValueError as exc:
+        print(f"capability: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    result["generated"] = {"date": time.strftime("%Y-%m-%d"), "machine": platform.node(),
+                           "arch": platform.machine(), "python": platform.python_version(),
+                           "command": command,
+                           "layout_file": Path(lay.source).name}
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "level1.json").write_text(json.dumps(result, indent=1) + "\n")
+    plot_level1(result, out / "level1.png")
+    s = result["summary"]
+    print(f"capability: wrote {out / 'level1.json'} and {out / 'level1.png'}: min DP number "
+          f"intact {s['intact_min_dp_number']}, worst single failure "
+          f"{s['failure_min_dp_number']}")
+    return 0
+
+
+def _level3_options(args):
+    """Return the validated (criteria, step, workers) of --level3; ValueError: one line."""
+    if not args.out:
+        raise ValueError("--level3 needs --out DIR")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {args.out}: exists and is not a directory")
+    if args.controller not in CONTROLLERS:
+        raise ValueError(f"--controller {args.controller!r}: must be one of "
+                         f"{', '.join(CONTROLLERS)}")
+    step = check_step(args.step_deg)
+    duration = DEFAULT_DURATION_S
+    if args.duration is not None:
+        try:
+            duration = float(args.duration)
+        except ValueError:
+            duration = math.nan
+        if not (math.isfinite(duration) and duration >= 1.0):
+            raise ValueError(f"--duration {args.duration!r}: must be a number of seconds >= 1")
+    for option, value in (("--workers", args.workers), ("--realisations", args.realisations)):
+        if not value.isdigit() or int(value) < 1:
+            raise ValueError(f"{option} {value!r}: must be an integer >= 1")
+    load_layout(args.thrusters)
+    return (Level3Criteria(duration_s=duration, realisations=int(args.realisations),
+                           observer=bool(args.observer)), step, int(args.workers))
+
+
+def _level3_environment(args):
+    """Return the Level 3 runs' environment: None (the suite's), or it with the wave drift.
+
+    ``--slow-drift``: the drift in its slowly varying form (with or without --wave-drift).
+    """
+    if not (args.wave_drift or args.slow_drift):
+        return None
+    return EnvironmentConfig(wave_drift_enabled=True,
+                             wave_drift_slowly_varying=bool(args.slow_drift))
+
+
+def _main_level3(args, command):
+    """Write DIR/level3.json, level3.md, level3.png, level1_level3.png; bad input: exit 2."""
+    try:
+        criteria, step, workers = _level3_options(args)
+    except ValueError as exc:
+        print(f"capability: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    keep = out / KEEP_DIR
+    try:
+        result = level3(args.thrusters or "", args.controller, criteria, step, workers,
+                        keep_dir=keep, environment=_level3_environment(args))
+    except KeyboardInterrupt:
+        kept = len(list(keep.glob("theta_*.json"))) if keep.is_dir() else 0
+        print(f"capability: interrupted; {kept} finished direction(s) are kept in {keep} "
+              "(the same command resumes)", file=sys.stderr)
+        return 130
+    lay = load_layout(args.thrusters)
+    result["generated"] = {"date": time.strftime("%Y-%m-%d"), "machine": platform.node(),
+                           "arch": platform.machine(), "cpus": os.cpu_count(),
+                           "python": platform.python_version(), "command": command,
+                           "layout_file": Path(lay.source).name}
+    (out / "level3.json").write_text(json.dumps(result, indent=1) + "\n")
+    (out / "level3.md").write_text(level3_markdown(result))
+    plot_level3(result, out / "level3.png")
+    plot_levels(result, out / "level1_level3.png")
+    s, c = result["summary"], result["cost"]
+    reused = f", {c['directions_reused']} direction(s) reused" if c["directions_reused"] else ""
+    print(f"capability: wrote {out / 'level3.json'}, level3.md, {out / 'level3.png'} and "
+          f"{out / 'level1_level3.png'}: min DP number intact {s['intact_min_dp_number']}, "
+          f"worst single failure {s['failure_min_dp_number']} ({c['runs']} runs, "
+          f"{c['wall_s']:.0f} s wall on {c['workers']} worker(s){reused}, {c['ms_per_step']} "
+          "ms per vessel-step)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,234 @@
+"""compare: every controller on identical seas, our numbers beside the paper's tables.
+
+    python -m dps_studies.compare --case 1|2|3 --seeds 3 --out DIR [--core] [--raw-steps]
+                                [--controllers ...] [--steps N] [--runs DIR ...]
+
+Default: collect the metrics.json of finished ROS runs (scripts/compare.sh starts them with
+scripts/run_case.sh, one per controller and seed, all recorded) given with --runs.
+--core: run the in-memory closed loop instead (dps_loop.core.run_core, batched over
+the seeds; a recorded lockstep run scores identically, tests/test_pipeline.py checks it).
+--raw-steps: the paper's mode, the controllers follow the raw waypoint steps instead of
+the reference model (waypoint_node raw_steps:=true for ROS runs).
+--observer on|both (core; scripts/compare.sh --observer on|both for ROS runs): the
+controllers on sensors and the wave-filtering observer ("<controller>+observer"), with
+"both" also on the true state, and DIR/table.json "observer": thrust variation and
+estimation errors, paired per seed against the same controller on the true state.
+Writes DIR/table.md, DIR/table.json (means, spreads, rankings and the paired statistics
+under "paired"), DIR/overlay.png (seed 0 of each controller), DIR/gains.png (disturbance
+L2 gains) and DIR/paired.png (paired differences of the paper's metrics).
+Case 3 (single-failure station keeping with thrusters): table.md/table.json hold the
+failure and thruster metrics per controller (CASE3_KEYS) and their paired statistics
+(dps_eval.metrics.paired_differences), and overlay.png.
+"""
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from dps_common.cli import OneLineParser, UsageError, interrupt_on_signals, positive_number
+from dps_control.controllers import CONTROLLERS
+from dps_eval import plots
+from dps_eval.metrics import LABELS, _ci_cell, _ordered, comparison_table, paired_differences
+from dps_eval.observer_compare import observer_comparison
+from dps_eval.score import load_run, score_core_run
+from dps_loop.core import run_core
+from dps_loop.observation import measurement_kinds
+from dps_loop.scenario import scenario
+
+#: reference modes: name -> (raw_steps, label for the tables)
+#: case 3 (single-failure station keeping): quantities compared, lower is better for each
+CASE3_KEYS = {
+    "max_deviation_m": (lambda m: m["failure"]["max_deviation_m"], "max deviation after "
+                        "the failure (m)"),
+    "time_outside_s": (lambda m: m["failure"]["time_outside_m"]["seconds"],
+                       "time beyond the footprint radius after the failure (s)"),
+    "max_heading_error_deg": (lambda m: m["failure"]["max_heading_error_deg"],
+                              "max heading error after the failure (deg)"),
+    "power_proxy": (lambda m: m["thrusters"]["power_proxy"], "power proxy, mean "
+                    "sum (T/T_max)^1.5"),
+    "thrust_variation_MN": (lambda m: m["thrusters"]["thrust_variation_N"]["total"] / 1e6,
+                            "thrust variation sum abs(dT) (MN)"),
+    "utilisation": (lambda m: m["thrusters"]["utilisation"]["mean"],
+                    "mean thrust utilisation"),
+}
+
+REFERENCES = {"model": (False, "reference model (speed-limited 3rd-order filter)"),
+              "raw_steps": (True, "raw waypoint steps (the paper's mode)")}
+
+
+def reference_mode(raw_steps):
+    """'raw_steps' or 'model'."""
+    return "raw_steps" if raw_steps else "model"
+
+
+def core_results(case, controllers, seeds, n_steps=None, raw_steps=False, observer="off"):
+    """Return {controller: [metrics per seed]}, {controller: (t, eta of seed 0)} from run_core.
+
+    ``observer``: "off" (the true state), "on" (sensors and observer, measurement
+    "observer", results under "<controller>+observer") or "both".
+    """
+    results, traces = {}, {}
+    for name, kind in [(c, k) for c in controllers for k in measurement_kinds(observer)]:
+        sc = scenario(case, raw_steps=bool(raw_steps), measurement=kind)
+        start = time.perf_counter()
+        run = run_core(sc, name, seeds, n_steps=n_steps)
+        label = name if kind == "true" else f"{name}+{kind}"
+        wall = time.perf_counter() - start
+        results[label] = []
+        for b, seed in enumerate(seeds):
+            results[label].append(score_core_run(run, b, sc, case=int(case),
+                                                 controller=name, seed=int(seed),
+                                                 reference=reference_mode(raw_steps),
+                                                 wall_time_s=wall / len(seeds)))
+        traces[label] = (run["t"], run["eta"][0])
+        print(f"compare: case {case} {label} ({reference_mode(raw_steps)}): {len(seeds)} "
+              f"seed(s) in {wall:.1f} s", flush=True)
+    return results, traces
+
+
+def case3_table(results):
+    """Markdown and data of the case-3 comparison: means per controller, paired statistics."""
+    names = _ordered(results)
+    getters = {k: g for k, (g, _) in CASE3_KEYS.items()}
+    data = {"case": 3, "controllers": names, "means": {}, "per_seed": {},
+            "failed_thruster": sorted({m["failure"]["name"] for r in results.values()
+                                       for m in r if m["failure"]["name"]})}
+    for c in names:
+        rows = [{k: g(m) for k, g in getters.items()} for m in results[c]]
+        data["per_seed"][c] = rows
+        data["means"][c] = {k: (float(np.mean([r[k] for r in rows if r[k] is not None]))
+                                if any(r[k] is not None for r in rows) else None)
+                            for k in getters}
+    data["paired"] = paired_differences(results, None, getters=getters)
+    lines = [f"# Case 3: single-failure station keeping "
+             f"({', '.join(data['failed_thruster']) or 'no'} failure)", "",
+             "| quantity (lower is better) | " + " | ".join(names) + " |",
+             "|---|" + "---|" * len(names)]
+    for k, (_, label) in CASE3_KEYS.items():
+        cells = [("-" if data["means"][c][k] is None else f"{data['means'][c][k]:.4g}")
+                 for c in names]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    lines += ["", "Paired differences a - b over the same seeds (mean [95 % CI] (seeds a "
+              "better / n)):", "", "| quantity | a - b | difference |", "|---|---|---|"]
+    for k, (_, label) in CASE3_KEYS.items():
+        for row in data["paired"]["metrics"][k]:
+            lines.append(f"| {label} | {row['a']} - {row['b']} | {_ci_cell(k, row)} |")
+    return "\n".join(lines), data
+
+
+def ros_results(run_dirs, raw_steps=False):
+    """Return the same from finished run directories (metrics.json + bag/)."""
+    results, traces = {}, {}
+    for d in map(Path, run_dirs):
+        m = json.loads((d / "metrics.json").read_text())
+        m["reference"] = reference_mode(raw_steps)
+        name = m["controller"] + ("+observer" if m.get("observer") else "")
+        results.setdefault(name, []).append(m)
+        if name not in traces or m.get("seed") == 0:
+            run = load_run(d / "bag")
+            traces[name] = (run["t"], run["eta"])
+    return results, traces
+
+
+def write_outputs(results, traces, case, out, raw_steps=False):
+    """table.md, table.json, overlay.png, gains.png, paired.png in ``out``; the markdown."""
+    out.mkdir(parents=True, exist_ok=True)
+    if int(case) == 3:
+        markdown, data = case3_table(results)
+        (out / "table.md").write_text(markdown + "\n")
+        (out / "table.json").write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
+        plots.plot_overlay(traces, scenario(3).path, out / "overlay.png")
+        return markdown
+    markdown, data = comparison_table(results, case, REFERENCES[reference_mode(raw_steps)][1])
+    data["reference_mode"] = reference_mode(raw_steps)
+    (out / "table.md").write_text(markdown + "\n")
+    (out / "table.json").write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
+    sc = scenario(case)
+    plots.plot_overlay(traces, sc.path, out / "overlay.png")
+    plots.plot_gains(data, out / "gains.png")
+    keys = ("response_time_s", "fluctuation_m", "overshoot_m", "overshoot_waypoint_m")
+    plots.plot_paired(data["paired"], keys, [LABELS[k] for k in keys], out / "paired.png")
+    extra, obs = observer_comparison(results)
+    if obs is not None:
+        data["observer"] = obs
+        markdown += extra
+        (out / "table.md").write_text(markdown + "\n")
+        (out / "table.json").write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
+    return markdown
+
+
+def horizon_steps(steps, duration, case=1):
+    """Return the steps to simulate: ``--steps``, or ``--duration`` S in the case's dt.
+
+    None when neither is given (the whole path); UsageError for a bad duration or both.
+    """
+    if duration is None:
+        return steps
+    if steps is not None:
+        raise UsageError("--steps and --duration: give one")
+    return scenario(case, duration_s=positive_number(duration, "--duration")).n_steps
+
+
+def main(argv=None):
+    """Command line (see the module docstring); exit code 2 with one line on bad input."""
+    interrupt_on_signals()   # Ctrl-C / kill -INT / kill: also when started in the background
+    ap = OneLineParser(prog="compare", description=__doc__.splitlines()[0])
+    ap.add_argument("--case", type=int, choices=(1, 2, 3), default=1)
+    ap.add_argument("--seeds", type=int, default=1)
+    ap.add_argument("--controllers", nargs="+", default=list(CONTROLLERS))
+    ap.add_argument("--core", action="store_true")
+    ap.add_argument("--raw-steps", action="store_true", dest="raw_steps",
+                    help="the paper's raw waypoint steps instead of the reference model")
+    ap.add_argument("--steps", type=int, help="core: simulate only this many steps")
+    ap.add_argument("--duration", help="core: simulate only this many seconds (the steps of "
+                                       "the case's dt)")
+    ap.add_argument("--observer", choices=("off", "on", "both"), default="off",
+                    help="core: the controllers on sensors and observer (on), on the true "
+                         "state (off) or both, paired")
+    ap.add_argument("--runs", nargs="*", default=[])
+    ap.add_argument("--out")
+    ap.add_argument("--check", action="store_true",
+                    help="only check the arguments (scripts/compare.sh before its runs)")
+    try:
+        args = ap.parse_args(argv)
+        args.steps = horizon_steps(args.steps, args.duration, args.case)
+    except UsageError as exc:
+        print(f"compare: {exc}", file=sys.stderr)
+        return 2
+    bad = [c for c in args.controllers if c not in CONTROLLERS]
+    problem = (f"--controllers '{bad[0]}': must be one of {', '.join(CONTROLLERS)}" if bad
+               else f"--seeds {args.seeds}: must be >= 1" if args.seeds < 1
+               else f"--steps {args.steps}: must be >= 1"
+               if args.steps is not None and args.steps < 1
+               else "--out DIR is required" if not (args.out or args.check) else None)
+    if problem:
+        print(f"compare: {problem}", file=sys.stderr)
+        return 2
+    if args.check:
+        return 0
+    if not (args.core or args.runs):
+        print("compare: give --runs DIR ... or --core", file=sys.stderr)
+        return 2
+    try:
+        if args.core:
+            results, traces = core_results(args.case, args.controllers,
+                                           list(range(args.seeds)), args.steps,
+                                           args.raw_steps, args.observer)
+        else:
+            results, traces = ros_results(args.runs, args.raw_steps)
+        print(write_outputs(results, traces, args.case, Path(args.out), args.raw_steps))
+    except (OSError, ValueError, KeyError) as exc:
+        if args.core and not isinstance(exc, OSError):
+            raise
+        print(f"compare: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"compare: interrupted; the tables in {args.out} are not (completely) written; "
+              "recorded runs are kept where they are", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,297 @@
+"""results: regenerate docs/results.md, every measured table and figure the README quotes.
+
+    python -m dps_studies.results --out docs/results.md [--seeds N] [--controllers ...]
+                                [--cases 1 2] [--steps N | --duration S] [--jobs J]
+                                [--command TEXT]
+
+(scripts/results.sh is the one command; it bootstraps the machine and passes --command.)
+For every case (1, 2) and reference mode (the reference model, and the paper's raw waypoint
+steps) it runs the in-memory closed loop of every controller on identical seas (seeds
+0 .. N-1; dps_studies.compare.core_results, which scores exactly as a recorded ROS lockstep run
+does) and writes:
+
+- ``<out>``: provenance (date, machine, command, git commit, wall time), the definitions,
+  a summary of which paper rankings reproduce (paired 95 % t intervals excluding zero), the
+  response times of both reference modes beside Tables 4 and 6, and per case and mode the
+  comparison table with its paired statistics (dps_eval.metrics.comparison_table);
+- ``<out stem>/<case>_<mode>/``: table.md, table.json, overlay.png, gains.png, paired.png.
+
+``--cache DIR`` (scripts/results.sh uses runs/results_cache) keeps every finished job of a
+unchanged sources, so a long generation that is interrupted resumes where it stopped.
+
+Nothing in it is typed by hand: rerun the command to refresh it.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import multiprocessing
+import os
+import pickle
+import sys
+import time
+from pathlib import Path
+
+from dps_common.cli import (
+    OneLineParser,
+    UsageError,
+    command_line,
+    interrupt_on_signals,
+    repo_dir,
+    worker_ignores_signals,
+)
+from dps_common.provenance import git_commit, machine
+from dps_control.controllers import CONTROLLERS
+from dps_eval.metrics import (
+    LABELS,
+    PAPER_TABLES,
+    _fmt,  # the tables' number format
+)
+from dps_loop.scenario import scenario
+
+from dps_studies.compare import core_results, horizon_steps, write_outputs
+
+MODES = ("model", "raw_steps")
+_MODE_TITLE = {"model": "reference model", "raw_steps": "raw waypoint steps (paper mode)"}
+_RANKED = ("response_time_s", "fluctuation_m", "overshoot_m", "overshoot_waypoint_m")
+
+
+def _job(args):
+    """One (case, mode, controller) in a worker process: metrics per seed and seed 0's trace.
+
+    With a cache directory and clean sources, a finished job is stored there under its key
+    (tree hash of ros2_ws/src, case, mode, controller, seeds, steps) and reused by a later run
+    of the same sources, so an interrupted generation resumes; modified sources never
+    cache.
+    """
+    case, mode, name, seeds, steps, cache, code = args
+    key = None
+    if cache is not None and len(code) == 40:
+        key = f"{code[:12]}_case{case}_{mode}_{name}_seeds{len(seeds)}_steps{steps}"
+        f = Path(cache) / f"{key}.pkl"
+        if f.is_file():
+            with open(f, "rb") as fh:
+                got = pickle.load(fh)
+            if got.get("key") == key:
+                print(f"results: reused {f.name}", flush=True)
+                return case, mode, name, got["metrics"], got["trace"], got["wall"]
+    start = time.perf_counter()
+    results, traces = core_results(case, [name], seeds, steps, raw_steps=(mode == "raw_steps"))
+    wall = time.perf_counter() - start
+    if key is not None:
+        Path(cache).mkdir(parents=True, exist_ok=True)
+        tmp = Path(cache) / f"{key}.tmp"
+        with open(tmp, "wb") as fh:
+            pickle.dump({"key": key, "metrics": results[name], "trace": traces[name],
+                         "wall": wall}, fh)
+        tmp.replace(Path(cache) / f"{key}.pkl")
+    return case, mode, name, results[name], traces[name], wall
+
+
+def run_all(cases, controllers, seeds, steps=None, jobs=1, cache=None, code=""):
+    """{(case, mode): ({controller: [metrics]}, {controller: trace})} and wall s per job."""
+    tasks = [(c, m, n, list(seeds), steps, cache, code)
+             for c in cases for m in MODES for n in controllers]
+    out = {(c, m): ({}, {}) for c in cases for m in MODES}
+    walls = {}
+    if jobs > 1:
+        # on an interrupt the with block terminates the workers (Pool.__exit__)
+        with multiprocessing.Pool(jobs, initializer=worker_ignores_signals) as pool:
+            done = pool.map(_job, tasks, chunksize=1)
+    else:
+        done = [_job(t) for t in tasks]
+    for case, mode, name, metrics, trace, wall in done:
+        out[(case, mode)][0][name] = metrics
+        out[(case, mode)][1][name] = trace
+        walls[(case, mode, name)] = wall
+    # keep the controllers in the order asked for
+    for key, (res, tr) in out.items():
+        out[key] = ({n: res[n] for n in controllers}, {n: tr[n] for n in controllers})
+    return out, walls
+
+
+def _ranked_pair(row) -> str:
+    """Return the paper's ranking of one paired row, lower first: 'a < b' or 'b < a'."""
+    a, b = row["a"], row["b"]
+    return f"{a} < {b}" if row["paper_diff"] < 0 else f"{b} < {a}"
+
+
+def _verdict_summary(tables) -> list[str]:
+    """Markdown table: per case, mode and ranked metric, the verdicts of the paper's pairs."""
+    lines = ["| Case | Reference | Quantity | reproduce | not shown | reversed | pairs with the "
+             "paper's ranking reproduced |", "|---|---|---|---|---|---|---|"]
+    for (case, mode), data in tables.items():
+        for key in _RANKED:
+            rows = [r for r in data["paired"]["metrics"][key]
+                    if "verdict" in r and not r["verdict"].startswith("paper:")]
+            rep = [_ranked_pair(r) for r in rows if r["verdict"] == "reproduces"]
+            lines.append(
+                f"| {case} | {_MODE_TITLE[mode]} | {LABELS[key]} | {len(rep)} | "
+                f"{sum(r['verdict'].startswith('not shown') for r in rows)} | "
+                f"{sum(r['verdict'] == 'reversed' for r in rows)} | {', '.join(rep) or '-'} |")
+    return lines
+
+
+def _response_table(tables, cases, controllers) -> list[str]:
+    """Response time (mean over seeds) of both reference modes beside the paper."""
+    head = ["Controller"]
+    for case in cases:
+        head += [f"case {case} model", f"case {case} raw steps", f"case {case} paper"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for name in controllers:
+        row = [name]
+        for case in cases:
+            for mode in MODES:
+                s = tables[(case, mode)]["controllers"][name]["metrics"]["response_time_s"]
+                row.append("-" if s["mean"] is None else
+                           f"{_fmt(s['mean'], 1)} +- {_fmt(s['std'], 1)}")
+            paper = PAPER_TABLES[f"case{case}"].get(name, {}).get("response_time_s")
+            row.append(_fmt(paper, 0))
+        lines.append("| " + " | ".join(row) + " |")
+    return lines
+
+
+DEFINITIONS = """\
+Definitions (authoritative text: `../shared/design/rafc-spec.md` sections 4 and 6, the team's
+shared directory beside the checkout; code:
+`dps_eval.metrics`). Per waypoint step k and earth axis with |step| >= 1 m, over
+W_k = [t_k, t_k+1): y0 = eta(t_k), yss = mean of eta over the last 60 s of W_k.
+
+- **Response time**: last time |eta - yss| > 0.05 |yss - y0|, minus t_k (s).
+- **Overshoot vs settled value** (`overshoot_m`, textbook): max(0, max sign(step)(eta - yss)).
+  It includes the wave motion's peak in the settled part of the window.
+- **Overshoot vs waypoint** (`overshoot_waypoint_m`): max(0, max sign(step)(eta - r_k)); a
+  controller that settles beyond the waypoint in the step's direction is charged its offset.
+- **Settled offset** (`settled_offset_m`): sign(step)(yss - r_k), signed.
+- **Fluctuation**: half the peak-to-peak of eta over [t_k + 120 s, t_k+1). **Steady-state
+  error**: |yss - r_k|. **Yaw RMS**: wrapped heading error after 900 s.
+- **Disturbance L2 gain** (`disturbance_gain`, per body DOF): sqrt(sum e_i^2 / sum d_i^2)
+  over the samples of the settled windows [t_k + 120 s, end of W_k) of every scored step
+  (union over steps), e = J(psi)^T (eta - r_k) the body-frame error against the raw waypoint
+  (heading wrapped), d = tau_wave + tau_wind + D_true nu_c the load the plant really applied
+  (M nu_dot + D nu = tau + d). SI units m/N, m/N, rad/(N m) in the JSON; shown here in m/MN
+  and mrad/(MN m). Lower is better: less error per unit of disturbance.
+- **Per run** a quantity is the run's mean over its step-axis pairs (yaw: its RMS; gains:
+  its gain). **Paired statistics**: for two controllers a, b the per-seed differences a - b
+  on the same seas, their mean and a two-sided 95 % Student-t interval (df = seeds - 1). A
+  ranking of the paper *reproduces* only where the interval excludes zero with the paper's
+  sign; *not shown* where it contains zero; *reversed* where it excludes zero with the
+  opposite sign. The paper does not define its overshoot; both variants are held against it.
+- The paper's absolute fluctuation depends on its wave model (spec section 6): expect its
+  ranking, not its values, to reproduce.
+"""
+
+
+def write_results(out: Path, runs, walls, *, cases, controllers, seeds, steps, command,
+                  started, wall_s, commit, machine_line):
+    """Write the per-job directories and the results page; return the page's text."""
+    fig_root = out.parent / out.stem
+    tables, sections = {}, []
+    for (case, mode), (results, traces) in runs.items():
+        job_dir = fig_root / f"case{case}_{mode}"
+        markdown = write_outputs(results, traces, case, job_dir, raw_steps=(mode == "raw_steps"))
+        tables[(case, mode)] = json.loads((job_dir / "table.json").read_text())
+        rel = os.path.relpath(job_dir, out.parent)
+        wall = sum(w for (c, m, _), w in walls.items() if (c, m) == (case, mode))
+        sections += [f"## Case {case}, {_MODE_TITLE[mode]}", "",
+                     f"Simulated {len(seeds)} seed(s) x {len(controllers)} controllers in "
+                     f"{wall:.0f} s wall (sum over the jobs). Files: "
+                     f"[{rel}/table.json]({rel}/table.json), "
+                     f"[table.md]({rel}/table.md).", "", markdown.strip(), "",
+                     f"![paired differences]({rel}/paired.png)", "",
+                     f"![disturbance gains]({rel}/gains.png)", "",
+                     f"![seed 0 of every controller]({rel}/overlay.png)", ""]
+    horizon = ("the full paths (case 1: 8700 s, case 2: 11100 s)" if steps is None
+               else f"the first {steps} steps ({steps * scenario(1).dt:g} s) of each path")
+    lines = [
+        "# Measured results (generated)", "",
+        "Generated by `scripts/results.sh`; do not edit by hand, rerun the command.", "",
+        f"- Date: {started} (UTC)",
+        f"- Machine: {machine_line}",
+        f"- Command: `{command}`",
+        f"- Git commit: {commit}",
+        f"- Wall time: {wall_s:.0f} s for this command; each section gives the simulation "
+        f"wall time of its jobs (a job reused from the cache keeps the time it took)",
+        f"- Runs: in-memory closed loop (`dps_loop.core.run_core`, bit-identical to a "
+        f"recorded ROS lockstep run), seeds {seeds[0]} .. {seeds[-1]} ({len(seeds)} seeds, "
+        f"identical seas for every controller), controllers {', '.join(controllers)}, "
+        f"{horizon}.", "",
+        DEFINITIONS,
+        "## Which of the paper's rankings reproduce", "",
+        "Pairs of the controllers the paper ranks (RAFC, AFC, MCF, fuzzy; 6 pairs per "
+        "quantity, fewer where the paper has no value), by the paired 95 % intervals below.",
+        "", *_verdict_summary(tables), "",
+        "## Response time with and without the reference model (Tables 4 and 6)", "",
+        "Mean +- std over seeds of each run's mean response time (s). The paper stepped raw "
+        "waypoints; the suite's default reference model limits the speed to 0.5 m/s.", "",
+        *_response_table(tables, cases, controllers), "",
+        *sections,
+    ]
+    text = "\n".join(lines).rstrip() + "\n"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text)
+    return text
+
+
+def main(argv=None):
+    """Command line (see the module docstring); exit code 2 with one line on bad input."""
+    interrupt_on_signals()   # Ctrl-C / kill -INT / kill: also when started in the background
+    ap = OneLineParser(prog="results", description=__doc__.splitlines()[0])
+    ap.add_argument("--out", required=True, help="the results page, e.g. docs/results.md")
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--controllers", nargs="+", default=list(CONTROLLERS))
+    ap.add_argument("--cases", nargs="+", type=int, default=[1, 2])
+    ap.add_argument("--steps", type=int, help="simulate only this many steps per run")
+    ap.add_argument("--duration", help="simulate only this many seconds per run (the steps "
+                                       "of the cases' dt)")
+    ap.add_argument("--jobs", type=int, default=1, help="worker processes")
+    ap.add_argument("--command", help="the command line to record (default: this one)")
+    ap.add_argument("--cache", help="directory of finished jobs to reuse (same sources)")
+    try:
+        args = ap.parse_args(argv)
+        args.steps = horizon_steps(args.steps, args.duration)
+    except UsageError as exc:
+        print(f"results: {exc}", file=sys.stderr)
+        return 2
+    bad = [c for c in args.controllers if c not in CONTROLLERS]
+    problems = []
+    if bad:
+        problems.append(f"--controllers {' '.join(bad)}: unknown "
+                        f"(expected {', '.join(CONTROLLERS)})")
+    if args.seeds < 2:
+        problems.append(f"--seeds {args.seeds}: need at least 2 for paired intervals")
+    if any(c not in (1, 2) for c in args.cases):
+        problems.append(f"--cases {args.cases}: each must be 1 or 2")
+    if args.steps is not None and args.steps < 1:
+        problems.append(f"--steps {args.steps}: must be >= 1")
+    if args.jobs < 1:
+        problems.append(f"--jobs {args.jobs}: must be >= 1")
+    if problems:
+        print(f"results: {problems[0]}", file=sys.stderr)
+        return 2
+    out = Path(args.out).resolve()
+    commit, code = git_commit(repo_dir())
+    started = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M")
+    command = args.command or command_line("python -m dps_studies.results", argv)
+    seeds = list(range(args.seeds))
+    t0 = time.perf_counter()
+    try:
+        runs, walls = run_all(args.cases, args.controllers, seeds, args.steps, args.jobs,
+                              args.cache, code)
+    except KeyboardInterrupt:
+        kept = (f"the finished simulations are kept in {args.cache} (the same command "
+                "resumes)" if args.cache and code else "nothing kept (no --cache, or "
+                "uncommitted sources)")
+        print(f"results: interrupted; {out} not written, {kept}", file=sys.stderr)
+        return 130
+    text = write_results(out, runs, walls, cases=args.cases, controllers=args.controllers,
+                         seeds=seeds, steps=args.steps, command=command, started=started,
+                         wall_s=time.perf_counter() - t0, commit=commit,
+                         machine_line=machine())
+    print(text.split("## Response time")[0])
+    print(f"results: wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
