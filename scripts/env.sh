@@ -51,4 +51,7 @@ if [ -z "${ROS_DOMAIN_ID:-}" ]; then
   unset _dps_d _dps_fd _dps_locks
 fi
 export PYTHONUNBUFFERED=1
+# The compiled kernels' cache (dps_common.jit keys a subdirectory by their sources); setup.sh
+# fills it, so neither a node nor a test compiles.
+export NUMBA_CACHE_DIR="${NUMBA_CACHE_DIR:-$_dps_repo/.numba_cache}"
 unset _dps_repo _dps_nounset

@@ -17,7 +17,8 @@ of the nominal M, D::
 Around the origin the initial fuzzy system is exactly the PD law
 ``theta(0)^T xi = -U (e_n + edot_n) = -(Kp e + Kd e_dot) = -Kd s``; outside it saturates at U.
 
-Controllers (see docs/departures.md for where this departs from the paper):
+Controllers (dps_control.kernel_laws, compiled arithmetic in dps_control.control_kernels;
+see docs/departures.md for where this departs from the paper):
 
 - ``fuzzy``: fixed consequents theta(0) = -U o (saturating fuzzy PD, ref. [39]).
 - ``mcf``: multi-cascade fuzzy (the project's reading of ref. [34]): three 5-MF SISO stages
@@ -38,8 +39,7 @@ from typing import Dict
 
 import numpy as np
 from dps_common import schema
-from dps_common.marine import (DEFAULT_DT, DOFS, VesselConfig, saturate, to_body, to_earth,
-                                wrap_angle)
+from dps_common.marine import DEFAULT_DT, DOFS, VesselConfig, saturate, to_body, wrap_angle
 from dps_common.schema import setting
 
 from dps_control import fuzzy
@@ -49,6 +49,7 @@ from dps_control.plugins import gains_class, law_class
 __all__ = [
     "CONTROLLERS", "DOFS", "PAPER_DELTA_MAX", "ATTAINED_TOL", "ControlOutput", "PDGains",
     "IntegralGains", "AdaptiveGains", "RobustAdaptiveGains", "gains_for", "make_controller",
+    "saturate",
     "body_errors",
 ]
 
@@ -368,220 +369,6 @@ class _Controller:
 
     def __repr__(self):
         return f"<{type(self).__name__} {self.name!r} batch={self.batch} dt={self.dt}>"
-
-
-class FuzzyController(_Controller):
-    """Fixed-consequent fuzzy PD (ref. [39]): tau = theta(0)^T xi."""
-
-    name = "fuzzy"
-
-    def _compute(self, eta, nu, eta_d, eta_d_dot):
-        _, e, e_dot, e_n, ed_n = self._normalised(eta, nu, eta_d, eta_d_dot)
-        xi = fuzzy.basis(e_n, ed_n)                       # (B, 3, 25)
-        self.last_xi = xi
-        tau_cmd = np.einsum("ir,bir->bi", self.theta0, xi)
-        tau, sat = saturate(tau_cmd, self.tau_min, self.tau_max)
-        s = e_dot + self.lam * e
-        return ControlOutput(tau, tau_cmd, sat, self._status(s=s))
-
-
-class AFCController(_Controller):
-    """Wang's direct adaptive fuzzy controller with projection, anti-windup and leakage."""
-
-    name = "afc"
-    robust = False
-    gains_class = AdaptiveGains
-
-    def __init__(self, vessel, dt, batch, gains):
-        super().__init__(vessel, dt, batch, gains)
-        self.n_blocked = np.zeros((self.batch, 3), dtype=np.int64)
-
-    def _derive(self, gains):
-        super()._derive(gains)
-        self.delta_max = np.array(gains.delta_max)
-        self.delta_min = np.array(gains.delta_min)
-        #: adaptation rate gamma_i (N/m for surge/sway, N*m/rad for yaw)
-        self.gamma = gains.gamma_factor * self.Kp * self.wn / self.lam
-        t_leak = gains.t_leak_s
-        if 0.0 < t_leak < self.dt:
-            raise schema.SettingError(self.name, "t_leak_s", t_leak,
-                                      f"must be 0 (off) or >= dt = {self.dt:g}")
-        self.t_leak = t_leak
-        self.leak = 0.0 if t_leak <= 0 else self.dt / t_leak
-        if self.robust:
-            g2 = np.array(gains.hinf_gamma) ** 2
-            self.k_rc = gains.kappa * (g2 + 1.0) / (2.0 * g2) * self.U / self.Edot
-        else:
-            self.k_rc = np.zeros(3)
-        self._lo = self.delta_min[:, None]
-        self._hi = self.delta_max[:, None]
-
-    def reset(self):
-        th0 = np.clip(self.theta0, self.delta_min[:, None], self.delta_max[:, None])
-        self.theta = np.broadcast_to(th0, (self.batch, 3, fuzzy.N_RULES)).copy()
-        self.n_blocked = np.zeros((self.batch, 3), dtype=np.int64)
-        self.last_xi = None
-
-    def _compute(self, eta, nu, eta_d, eta_d_dot):
-        _, e, e_dot, e_n, ed_n = self._normalised(eta, nu, eta_d, eta_d_dot)
-        xi = fuzzy.basis(e_n, ed_n)                       # (B, 3, 25)
-        self.last_xi = xi
-        s = e_dot + self.lam * e
-        tau_f = np.einsum("bir,bir->bi", self.theta, xi)
-        delta_rc = self.k_rc * s
-        tau_cmd = tau_f - delta_rc
-        tau, sat = saturate(tau_cmd, self.tau_min, self.tau_max)
-        if self.feedback:
-            status = self._status(s=s, delta_rc=delta_rc, theta=self.theta)
-            self._pending = lambda att: self._adapt(s, xi, tau_cmd, att)
-            return ControlOutput(tau, tau_cmd, sat, status)
-        proj = self._adapt(s, xi, tau_cmd)
-        status = self._status(s=s, delta_rc=delta_rc, theta=self.theta, proj=proj)
-        return ControlOutput(tau, tau_cmd, sat, status)
-
-    def _adapt(self, s, xi, tau_cmd, att=None):
-        """Adapt theta: theta <- Proj(theta - Ts gamma s xi + (Ts/T_leak)(theta(0) - theta)).
-
-        The gradient step is dropped per DOF while the command is saturated in the direction
-        it would push (anti-windup): against the box limits, or with ``att`` (the force
-        really applied) where the command exceeded it in that direction. Leakage always acts
-        (it pulls toward theta(0), whose output is within the limits). Returns
-        projection_active (B, 3).
-        """
-        # The update changes tau by -Ts gamma s |xi|^2: it pushes tau up when s < 0.
-        if att is None:
-            blocked = (((tau_cmd >= self.tau_max) & (s < 0))
-                       | ((tau_cmd <= self.tau_min) & (s > 0)))
-        else:
-            up, down = self._limited(tau_cmd, att)
-            blocked = (up & (s < 0)) | (down & (s > 0))
-        rate = (self.dt * self.gamma) * s                              # (B, 3)
-        if blocked.any():
-            self.n_blocked += blocked
-            rate[blocked] = 0.0
-        step = rate[..., None] * xi
-        if self.leak:
-            # theta + leak (theta0 - theta) - step
-            th = self.theta * (1.0 - self.leak)
-            th += self.leak * self.theta0
-            th -= step
-        else:
-            th = self.theta - step
-        lo, hi = self._lo, self._hi
-        over = th > hi
-        under = th < lo
-        proj = (over | under).any(axis=-1)
-        if proj.any():
-            np.minimum(th, hi, out=th)
-            np.maximum(th, lo, out=th)
-        self.theta = th
-        return proj
-
-
-class RAFCController(AFCController):
-    """AFC plus the H-infinity robust compensator delta_RC = k_RC s (the proposed RAFC)."""
-
-    name = "rafc"
-    robust = True
-    gains_class = RobustAdaptiveGains
-
-
-class MCFController(_Controller):
-    """Multi-cascade fuzzy controller (project's reading of ref. [34]).
-
-    Per DOF three SISO fuzzy stages, each with 5 triangular MFs and singleton consequents on
-    the same grid as the 2-D rule base (5 + 5 + 5 = 15 MFs per DOF):
-
-    1. position stage: ``v_cmd = -Edot F1(e / E)``;
-    2. velocity stage: ``tau_v = -U F2((e_dot - v_cmd) / Edot)``;
-    3. integral stage: ``I <- clip(I - Ts Ki E F3(e / E), -U, U)`` with conditional
-       integration (frozen while the command is saturated in the direction it would push);
-    ``tau_cmd = tau_v + I``. With the default (linear-grid) consequents stages 1-2 reduce to
-    the PD ``-(Kp e + Kd e_dot)`` near the origin, stage 3 to ``-Ki int e``.
-    """
-
-    name = "mcf"
-    gains_class = IntegralGains
-
-    def __init__(self, vessel, dt, batch, gains):
-        super().__init__(vessel, dt, batch, gains)
-        self.c_pos = fuzzy.CENTRES.copy()
-        self.c_vel = fuzzy.CENTRES.copy()
-        self.c_int = fuzzy.CENTRES.copy()
-
-    def _derive(self, gains):
-        super()._derive(gains)
-        self.Ki = gains.ki_factor * self.Kp * self.wn
-
-    def reset(self):
-        self.integral = np.zeros((self.batch, 3))
-
-    def _compute(self, eta, nu, eta_d, eta_d_dot):
-        _, e, e_dot, e_n, ed_n = self._normalised(eta, nu, eta_d, eta_d_dot)
-        v_cmd = -self.Edot * (fuzzy.memberships(e_n) @ self.c_pos)
-        tau_v = -self.U * (fuzzy.memberships((e_dot - v_cmd) / self.Edot) @ self.c_vel)
-        tau_cmd = tau_v + self.integral
-        tau, sat = saturate(tau_cmd, self.tau_min, self.tau_max)
-        di = -self.dt * self.Ki * self.E * (fuzzy.memberships(e_n) @ self.c_int)
-        s = e_dot + self.lam * e
-        if self.feedback:
-            self._pending = lambda att: self._integrate(di, tau_cmd, att)
-            return ControlOutput(tau, tau_cmd, sat, self._status(s=s))
-        blocked = ((tau_cmd >= self.tau_max) & (di > 0)) | ((tau_cmd <= self.tau_min) & (di < 0))
-        self.integral = np.clip(self.integral + np.where(blocked, 0.0, di), -self.U, self.U)
-        return ControlOutput(tau, tau_cmd, sat, self._status(s=s))
-
-    def _integrate(self, di, tau_cmd, att):
-        """Integral stage with the force really applied: frozen where it fell short."""
-        up, down = self._limited(tau_cmd, att)
-        blocked = (up & (di > 0)) | (down & (di < 0))
-        self.integral = np.clip(self.integral + np.where(blocked, 0.0, di), -self.U, self.U)
-
-
-class PIDController(_Controller):
-    """Fossen's nonlinear MIMO PID with conditional-integration anti-windup.
-
-    ``tau = -Kp J^T e_t - Ki J^T z - Kd (nu - J^T eta_d_dot)``, ``z = int e_t dt``, where
-    ``e_t = eta - eta_d`` (earth frame, heading wrapped) and Kp, Ki, Kd are diagonal body-frame
-    gains. The integral is kept in the earth frame (so it does not rotate with the vessel);
-    an increment is dropped DOF-wise (in body axes) when the command is saturated in the
-    direction the increment would push.
-    """
-
-    name = "pid"
-    uses_fuzzy = False
-    gains_class = IntegralGains
-
-    def _derive(self, gains):
-        super()._derive(gains)
-        self.Ki = gains.ki_factor * self.Kp * self.wn
-
-    def reset(self):
-        self.z = np.zeros((self.batch, 3))
-
-    def _compute(self, eta, nu, eta_d, eta_d_dot):
-        de, e, e_dot, _, _ = self._normalised(eta, nu, eta_d, eta_d_dot)
-        psi = eta[:, 2]
-        zb = to_body(psi, self.z)
-        tau_cmd = -self.Kp * e - self.Ki * zb - self.Kd * e_dot
-        tau, sat = saturate(tau_cmd, self.tau_min, self.tau_max)
-        dzb = self.dt * e                                   # body components of dt * de
-        push = -self.Ki * dzb
-        s = e_dot + self.lam * e
-        if self.feedback:
-            self._pending = lambda att: self._integrate(psi, dzb, push, tau_cmd, att)
-            return ControlOutput(tau, tau_cmd, sat, self._status(s=s))
-        blocked = (((tau_cmd >= self.tau_max) & (push > 0))
-                   | ((tau_cmd <= self.tau_min) & (push < 0)))
-        dzb = np.where(blocked, 0.0, dzb)
-        self.z = self.z + to_earth(psi, dzb)
-        return ControlOutput(tau, tau_cmd, sat, self._status(s=s))
-
-    def _integrate(self, psi, dzb, push, tau_cmd, att):
-        """Integrator step with the force really applied: frozen where it fell short."""
-        up, down = self._limited(tau_cmd, att)
-        blocked = (up & (push > 0)) | (down & (push < 0))
-        self.z = self.z + to_earth(psi, np.where(blocked, 0.0, dzb))
 
 
 def make_controller(name, M, D, tau_max, tau_min=None, dt=DEFAULT_DT, batch=1, gains=None,

@@ -11,11 +11,11 @@ loads the classes (and a law of your own, named ``module:Class``).
 __all__ = ["LAWS", "node_name"]
 
 LAWS = {
-    "rafc": "dps_control.controllers:RAFCController",
-    "afc": "dps_control.controllers:AFCController",
-    "mcf": "dps_control.controllers:MCFController",
-    "fuzzy": "dps_control.controllers:FuzzyController",
-    "pid": "dps_control.controllers:PIDController",
+    "rafc": "dps_control.kernel_laws:RAFCController",
+    "afc": "dps_control.kernel_laws:AFCController",
+    "mcf": "dps_control.kernel_laws:MCFController",
+    "fuzzy": "dps_control.kernel_laws:FuzzyController",
+    "pid": "dps_control.kernel_laws:PIDController",
 }
 
 

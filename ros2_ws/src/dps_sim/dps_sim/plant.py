@@ -1,4 +1,4 @@
-"""3-DOF vessel plant with environment, RK4 integration (spec section 2), numpy only.
+"""3-DOF vessel plant with environment, RK4 integration (spec section 2).
 
     eta_dot = J(psi) nu
     M nu_dot = tau + tau_wave + tau_wind - D (nu - nu_c)
@@ -8,10 +8,9 @@ nu = (u, v, r) body (m/s, m/s, rad/s), tau body (N, N, N*m). Batch shape (B, 3).
 
 One ``step`` integrates the saturated tau_k (zero-order hold) over [t_k, t_k + dt) with
 classic RK4; the environment (waves, wind, current) is evaluated at every RK4 stage time
-and stage state, so the scheme is 4th order in dt for the full model. The wave phase terms
-sin th, cos th of a stage are rotated from those of the step start (which are rotated from
-the previous step start) by exact angle addition (Environment.bind, relative); every
-ANCHOR_EVERY steps they are recomputed from scratch, bounding the rounding drift (~1e-14).
+and stage state, so the scheme is 4th order in dt for the full model. The arithmetic is the
+compiled kernel dps_sim.plant_kernels.rk4_step (every wave phase evaluated directly at each
+stage); this class holds the state, the seeded model and the checks.
 """
 from __future__ import annotations
 
@@ -23,13 +22,12 @@ from dps_common import schema
 from dps_common.marine import Timing, VesselConfig, check_spd, saturate
 from dps_common.schema import group, setting
 
+from . import plant_kernels as pk
 from .environment import Environment, EnvironmentConfig, normalize_seeds
 
 __all__ = ["PlantConfig", "Plant", "UNCERTAINTY_STREAM", "uncertain_matrices"]
 
 UNCERTAINTY_STREAM = 2
-#: Wave phasors are recomputed from scratch every this many steps (rotated in between).
-ANCHOR_EVERY = 100
 #: Entry groups scaled by one factor each: diagonal, then upper triangle (mirrored).
 _GROUPS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 
@@ -129,15 +127,11 @@ class Plant:
         pairs = [uncertain_matrices(cfg.M, cfg.D, u, s) for s in self.seeds]
         self.M_true = np.stack([p[0] for p in pairs])
         self.D_true = np.stack([p[1] for p in pairs])
-        # [psi_dot, nu_dot] = A . [tau, wave, wind, nu - nu_c]: row 0 picks r (nu_c has no yaw
-        # component), rows 1-3 are [M^-1, M^-1, M^-1, -M^-1 D]               (B, 4, 12)
-        A = np.zeros((B, 4, 12))
-        A[:, 0, 11] = 1.0
+        # the kernel's model: M^-1 and M^-1 D per vessel                      (B, 2, 3, 3)
+        self._Mi = np.zeros((B, 2, 3, 3))
         for i in range(B):
             Minv = np.linalg.inv(self.M_true[i])
-            A[i, 1:, 0:3] = A[i, 1:, 3:6] = A[i, 1:, 6:9] = Minv
-            A[i, 1:, 9:12] = -Minv @ self.D_true[i]
-        self._A = A
+            self._Mi[i, 0], self._Mi[i, 1] = Minv, Minv @ self.D_true[i]
 
         self.environment = Environment(cfg.environment, self.seeds)
 
@@ -158,35 +152,12 @@ class Plant:
         self._alloc()
 
     def _alloc(self):
-        """Stage buffers and one derivative closure per RK4 stage (no per-step allocation)."""
+        """Kernel scratch (no per-step allocation but the fresh state array)."""
         B = self.batch
-        env = self.environment
-        self._X = [np.zeros((B, 6)) for _ in range(4)]      # stage states [eta, nu]
-        self._K = [np.zeros((B, 6)) for _ in range(4)]      # stage derivatives
-        self._S = np.zeros((B, 6))
-        F = env.force                                       # [tau, wave, wind, nu - nu_c]
-        self._tau, self._F_loads = F[:, 0:3], F[:, 3:9]
-        Fb, REL = F[:, None, :], F[:, 9:12]
-        A, NUC = self._A, env.nu_c
-        EPSI = env.heading[:, 0:2].view(complex)            # cos psi + i sin psi, (B, 1)
-        multiply, subtract, vecdot = np.multiply, np.subtract, np.vecdot
-
-        def make(X, K):
-            ev = env.bind(X)
-            UV, NU = X[:, 3:5].view(complex), X[:, 3:6]     # u + i v, nu
-            K01, K25 = K[:, 0:2].view(complex), K[:, 2:6]
-
-            def stage(env_eval):
-                def deriv(t):
-                    env_eval(t)                     # waves, wind, current at (t, X)
-                    multiply(EPSI, UV, K01)         # x_dot + i y_dot = e^{i psi} (u + i v)
-                    subtract(NU, NUC, REL)          # M nu_dot = tau + loads - D (nu - nu_c)
-                    vecdot(A, Fb, out=K25)
-                return deriv
-            return stage(ev.direct), stage(ev.relative), ev.anchor
-
-        self._deriv = [make(X, K) for X, K in zip(self._X, self._K)]
-        self._anchored = False
+        self._S, self._K = np.zeros((4, 6)), np.zeros((4, 6))
+        self._ld = np.zeros(pk.LOADS_SIZE)
+        self._rec = np.zeros((B, pk.LOADS_REC))
+        self._tau4 = np.zeros((B, 4, 3))
 
     # ------------------------------------------------------------------ state access
     @property
@@ -199,7 +170,6 @@ class Plant:
         x = self._x.copy()
         x[:, :3] = value
         self._x = x
-        self._anchored = False
 
     @property
     def nu(self):
@@ -211,7 +181,6 @@ class Plant:
         x = self._x.copy()
         x[:, 3:] = value
         self._x = x
-        self._anchored = False
 
     def step(self, tau_cmd):
         """Saturate tau_cmd ((3,) or (B, 3), N, N, N*m), integrate one dt; return tau (B, 3)."""
@@ -221,70 +190,26 @@ class Plant:
         if not math.isfinite(np.add.reduce(tau, None)):
             raise ValueError(f"tau_cmd must be finite, got {tau.tolist()}")
         tau_sat, sat = saturate(tau, self._lo, self._hi)       # eq. 4, the suite's rule
-        np.copyto(self._tau, tau_sat)
-        self._integrate()
+        self._tau4[:] = tau_sat[:, None, :]
+        self._integrate(self._tau4)
         self.last_tau = tau_sat
         self.last_saturated = sat
         return tau_sat
 
-    def _integrate(self, force_at=None):
-        """Integrate one dt from the state at t_k with the force in the stage buffer.
+    def _integrate(self, tau4):
+        """Integrate one dt from the state at t_k with the stage forces tau4 (B, 4, 3).
 
-        ``force_at(stage, out)``, when given, writes the (B, 3) force acting at the RK4
-        stage's time (stage 0: t_k, 1 and 2: t_k + dt/2, 3: t_k + dt) into ``out`` before
-        that stage is evaluated (thrusters whose force varies within the step,
-        dps_sim.thrusters); without it the force already in the buffer is held over the
-        step (zero-order hold).
+        Stage 0 acts at t_k, 1 and 2 at t_k + dt/2, 3 at t_k + dt (thrusters whose force
+        varies within the step, dps_sim.thrusters; a zero-order hold repeats one force).
         """
-        h = self.dt
-        k = self.k
-        tm = (k + 0.5) * h
-        t1 = (k + 1) * h
-        X0, X1, X2, X3 = self._X
-        K0, K1, K2, K3 = self._K
-        S = self._S
-        (d0, r0, anchor), (_, f1, _), (_, f2, _), (_, f3, _) = self._deriv
         env = self.environment
-        multiply, add = np.multiply, np.add
-        np.copyto(X0, self._x)
-
-        tau_buf = self._tau
-        if force_at is not None:
-            force_at(0, tau_buf)
-        # stage 1 from scratch every ANCHOR_EVERY steps, else by phasor rotation (module doc)
-        if self._anchored and k % ANCHOR_EVERY:
-            r0(k * h)
-        else:
-            d0(k * h)
-            self._anchored = True
-        anchor(k * h)
-        loads = self._F_loads.copy()                 # [wave, wind] at the step start
-        nu_c = env.nu_c.copy()
-        self.last_loads = {"wave": loads[:, 0:3], "wind": loads[:, 3:6],
-                           "current_velocity": nu_c,
-                           "current": np.einsum("bij,bj->bi", self.D_true, nu_c)}
-        half = 0.5 * h
-        multiply(K0, half, X1)
-        add(X1, X0, X1)
-        if force_at is not None:
-            force_at(1, tau_buf)
-        f1(tm)
-        multiply(K1, half, X2)
-        add(X2, X0, X2)
-        if force_at is not None:
-            force_at(2, tau_buf)
-        f2(tm)
-        multiply(K2, h, X3)
-        add(X3, X0, X3)
-        if force_at is not None:
-            force_at(3, tau_buf)
-        f3(t1)
-        add(K1, K2, S)
-        add(S, S, S)
-        add(S, K0, S)
-        add(S, K3, S)
-        multiply(S, h / 6.0, S)
-        self._x = add(X0, S)                         # fresh array: old eta/nu views stay valid
-
-        self.k = k + 1
-        self.t = t1
+        x = self._x.copy()                  # fresh array: old eta/nu views stay valid
+        pk.rk4_batch(x, self.k, self.dt, tau4, self._Mi, self.D_true, env.W, env.E, env.EI,
+                     env.group, env.work, self._S, self._K, self._ld, self._rec)
+        rec = self._rec
+        self.last_loads = {"wave": rec[:, 0:3].copy(), "wind": rec[:, 3:6].copy(),
+                           "current_velocity": rec[:, 6:9].copy(),
+                           "current": rec[:, 9:12].copy()}
+        self._x = x
+        self.k += 1
+        self.t = self.k * self.dt

@@ -28,14 +28,36 @@ commands again from where it is. Sensor faults are not the plant's and are ignor
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from dps_common import faults as faultlib
-from dps_common.marine import wrap_angle
 from dps_common.thrusters import ThrusterLayout, load_layout
 
+from . import plant_kernels as pk
 from .plant import Plant
 
-__all__ = ["ThrusterPlant"]
+__all__ = ["ThrusterPlant", "thruster_table", "fault_table"]
+
+
+def thruster_table(lay, dt):
+    """Return the kernels' table (T_ROWS, m) of a ThrusterLayout stepping every dt s."""
+    TL = np.zeros((pk.T_ROWS, lay.m))
+    TL[pk.T_X], TL[pk.T_Y], TL[pk.T_K] = lay.x, lay.y, lay.K
+    TL[pk.T_NMAX], TL[pk.T_NMIN], TL[pk.T_TMAX] = lay.n_max, lay.n_min, lay.T_max
+    TL[pk.T_AZ], TL[pk.T_FULL] = lay.azimuth, lay.full_turn
+    TL[pk.T_AMIN], TL[pk.T_AMAX], TL[pk.T_SLEW] = lay.alpha_min, lay.alpha_max, lay.slew
+    tunnel = np.array([t == "tunnel" for t in lay.types])
+    TL[pk.T_COS], TL[pk.T_SIN] = np.where(tunnel, 0.0, 1.0), np.where(tunnel, 1.0, 0.0)
+    TL[pk.T_DECAY_H], TL[pk.T_DECAY_F] = np.exp(-0.5 * dt / lay.T_n), np.exp(-dt / lay.T_n)
+    return TL
+
+
+def fault_table(faults):
+    """Return the kernels' fault table (n, 4): time_s, until_s (inf: open), thruster, mode."""
+    rows = [(f.time_s, math.inf if f.until_s is None else f.until_s, f.thruster,
+             0.0 if f.mode == "zero" else 1.0) for f in faults]
+    return np.array(rows, dtype=float).reshape(len(rows), 4)
 
 
 class ThrusterPlant(Plant):
@@ -63,16 +85,15 @@ class ThrusterPlant(Plant):
                                                             key=lambda f: f.time_s)))
         faultlib.check_targets(self.faults, thrusters=m)
         B = self.batch
+        self.table = thruster_table(lay, self.dt)
+        self.fault_rows = fault_table(self.faults)
         self.rpm = np.zeros((B, m))
         self.alpha = np.tile(lay.alpha0, (B, 1))
         self.rpm_cmd = np.zeros((B, m))
         self.alpha_cmd = self.alpha.copy()
-        h = self.dt
-        self._decay = (np.exp(-0.5 * h / lay.T_n), np.exp(-h / lay.T_n))   # s = dt/2, dt
-        # fixed thrusters only: B (3, m) once (the azimuths' B follows their angles)
-        self._Bt = None if lay.azimuth.any() else lay.force_matrix(lay.alpha0)
         self._zero = np.zeros(m, dtype=bool)
         self._stuck = np.zeros(m, dtype=bool)
+        self._f = np.zeros((3, 3))
         self._apply_faults()
         self.thrust = self._thrust(self.rpm)
         self.last_tau = np.zeros((B, 3))
@@ -84,19 +105,16 @@ class ThrusterPlant(Plant):
         return np.broadcast_to(~(self._zero | self._stuck), self.rpm.shape).copy()
 
     def _thrust(self, n):
-        return self.layout.K * n * np.abs(n)
+        out = np.empty_like(n)
+        for b in range(n.shape[0]):
+            pk.thrust_of(n[b], self.table, out[b])
+        return out
 
     def _apply_faults(self):
         """Fault state for the step starting at the current time (zero: the propeller stops)."""
-        t = self.k * self.dt
-        zero = np.zeros(self.layout.m, dtype=bool)
-        stuck = np.zeros(self.layout.m, dtype=bool)
-        for f in faultlib.active(self.faults, t):
-            (zero if f.mode == "zero" else stuck)[f.thruster] = True
-        stuck &= ~zero
-        self._zero, self._stuck = zero, stuck
-        if zero.any():
-            self.rpm = np.where(zero, 0.0, self.rpm)
+        pk.fault_state(self.k * self.dt, self.fault_rows, self._zero, self._stuck)
+        if self._zero.any():
+            self.rpm = np.where(self._zero, 0.0, self.rpm)
 
     # -- stepping -------------------------------------------------------------------------
     def step(self, tau_cmd):
@@ -110,47 +128,20 @@ class ThrusterPlant(Plant):
         Shapes (m,) or (B, m); alpha_cmd matters for azimuths only (None: keep the current
         angles). Commands of unavailable thrusters are ignored. Returns last_tau (B, 3).
         """
-        lay = self.layout
         shape = self.rpm.shape
-        n_c = self._command(rpm_cmd, "rpm_cmd", shape)
-        a_c = self.alpha.copy() if alpha_cmd is None else self._command(alpha_cmd,
-                                                                        "alpha_cmd", shape)
-        n_c = np.clip(n_c, lay.n_min, lay.n_max)
-        a_c = np.where(lay.azimuth, np.clip(a_c, lay.alpha_min, lay.alpha_max), self.alpha)
+        n_c = np.array(self._command(rpm_cmd, "rpm_cmd", shape))
+        a_c = self.alpha.copy() if alpha_cmd is None else np.array(
+            self._command(alpha_cmd, "alpha_cmd", shape))
         held = self._zero | self._stuck
-        n0, a0 = self.rpm, self.alpha
-        n_c = np.where(held, n0, n_c)                  # faulted: the speed stays (0 or stuck)
-        d_half, d_full = self._decay
-        n_half = n_c + (n0 - n_c) * d_half
-        n_full = n_c + (n0 - n_c) * d_full
-        if self._Bt is None:
-            a_c = np.where(held, a0, a_c)
-            # angle to go: the short way round for full-turn azimuths
-            turn = np.where(lay.full_turn, wrap_angle(a_c - a0), a_c - a0)
-            h = self.dt
-            a_half = a0 + np.clip(turn, -lay.slew * (0.5 * h), lay.slew * (0.5 * h))
-            a_full = a0 + np.clip(turn, -lay.slew * h, lay.slew * h)
-            B0, Bh, B1 = (lay.force_matrix(a) for a in (a0, a_half, a_full))
-            f0 = np.einsum("bjm,bm->bj", B0, self._thrust(n0))
-            fh = np.einsum("bjm,bm->bj", Bh, self._thrust(n_half))
-            f1 = np.einsum("bjm,bm->bj", B1, self._thrust(n_full))
-        else:                                           # fixed thrusters: one B
-            a_full = a0
-            B, vecdot = self._Bt, np.vecdot        # row by row: batch-independent bits
-            f0 = vecdot(B, self._thrust(n0)[:, None, :])
-            fh = vecdot(B, self._thrust(n_half)[:, None, :])
-            f1 = vecdot(B, self._thrust(n_full)[:, None, :])
-        stage_force = (f0, fh, fh, f1)
-
-        def force_at(stage, out):
-            np.copyto(out, stage_force[stage])
-
-        self._integrate(force_at)
+        rpm, alpha = self.rpm.copy(), self.alpha.copy()
+        f, tau4 = self._f, self._tau4
+        for b in range(self.batch):
+            pk.thruster_step(rpm[b], alpha[b], n_c[b], a_c[b], held, self.table, self.dt, f)
+            tau4[b, 0], tau4[b, 1], tau4[b, 2], tau4[b, 3] = f[0], f[1], f[1], f[2]
+        self._integrate(tau4)
         self.rpm_cmd, self.alpha_cmd = n_c, a_c
-        self.rpm = n_full
-        self.alpha = (a_full if self._Bt is not None else
-                      np.where(lay.full_turn, wrap_angle(a_full), a_full))
-        self.last_tau = (f0 + 4.0 * fh + f1) / 6.0
+        self.rpm, self.alpha = rpm, alpha
+        self.last_tau = (tau4[:, 0] + 4.0 * tau4[:, 1] + tau4[:, 3]) / 6.0
         self.last_saturated = np.zeros(self.last_tau.shape, dtype=bool)
         self._apply_faults()
         self.thrust = self._thrust(self.rpm)
