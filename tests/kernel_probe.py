@@ -15,11 +15,17 @@ import numpy as np
 import srcpath
 
 srcpath.add_to_sys_path()
+from dps_common.faults import faults_from_list  # noqa: E402
 from dps_common.kmath import sincos_into, wrap  # noqa: E402
 from dps_common.vessel import default_vessel  # noqa: E402
+from dps_common.thrusters import load_layout  # noqa: E402
+from dps_control.allocation import Allocator  # noqa: E402
 from dps_control.controllers import CONTROLLERS, make_controller  # noqa: E402
+from dps_control.observer import WaveFilterEKF  # noqa: E402
+from dps_control.paths import reference_arrays  # noqa: E402
 from dps_sim.environment import Environment, EnvironmentConfig  # noqa: E402
 from dps_sim.plant import Plant, PlantConfig  # noqa: E402
+from dps_sim.sensors import SensorModel  # noqa: E402
 from dps_sim.thrusters import ThrusterPlant  # noqa: E402
 
 VESSEL = default_vessel()
@@ -82,7 +88,46 @@ def _controllers():
     return out
 
 
-PARTS = (_trig, _environment, _plant, _controllers)
+def _reference():
+    table = np.array([[0.0, 0.0, 0.0, 0.0], [0.5, 20.0, -10.0, 1.0], [3.0, -5.0, 5.0, -2.5]])
+    eta_d, eta_d_dot, _, _ = reference_arrays(table, 0.1, 60)
+    fast = reference_arrays(table, 2.0, 40)                   # onto the speed limits
+    return {"reference/eta_d": eta_d, "reference/eta_d_dot": eta_d_dot,
+            "reference/limited": np.concatenate(fast[:2], 1)}
+
+
+def _observer():
+    sm = SensorModel(seeds=(2, 3), dt=0.1,
+                     faults=faults_from_list(["time_s=0.5 until_s=0.9 sensor=gnss mode=dropout"]))
+    ekf = WaveFilterEKF(dt=0.1, batch=2)
+    truth = np.array([[5.0, 3.0, 0.7], [-2.0, 1.0, -3.1]])
+    rows = []
+    for k in range(14):
+        meas = sm.measure(k, truth)
+        est = ekf.update(k, meas, np.full((2, 3), 1e5))
+        rows.append(np.concatenate([meas.position, meas.heading[:, None], est.eta, est.nu,
+                                    est.bias, est.eta_std, est.nu_std], 1))
+    return {"observer/rows": np.array(rows), "observer/P": ekf.P}
+
+
+def _allocation():
+    out = {}
+    for name in ("northern_clipper.yaml", "example_azimuth_thrusters.yaml"):
+        lay = load_layout(str(load_layout(None).source).replace("northern_clipper.yaml", name))
+        al = Allocator(lay, 0.1)
+        rng = np.random.default_rng(5)
+        rows = []
+        for _ in range(5):
+            available = rng.random(lay.m) > 0.2
+            a = al.allocate(rng.uniform(-1, 1, 3) * lay.capacity() * 0.5,
+                            np.abs(rng.uniform(-1, 1, lay.m)) * lay.T_max * 0.3,
+                            rng.uniform(-3, 3, lay.m), available)
+            rows.append(np.concatenate([a.thrust, a.angle, a.tau_allocated, [a.objective]]))
+        out[f"allocation/{name}"] = np.array(rows)
+    return out
+
+
+PARTS = (_trig, _environment, _plant, _controllers, _reference, _observer, _allocation)
 
 
 def probe():

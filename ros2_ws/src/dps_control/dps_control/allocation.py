@@ -33,13 +33,13 @@ per m/s is D22 / D11 = 5.4 times the surge one). Surge and sway yield together (
 With the default weights the error left on an attainable demand is about 1e-4 of the
 capacity (the proxy's gradient against w), so "attained" is judged with a tolerance.
 
-Solvers (``solver``): quadprog (Goldfarb-Idnani dual active set, dense), daqp (dual active
-set), osqp (ADMM, sparse), proxsuite (proximal augmented Lagrangian), and ``pinv``, the
-closed-form baseline: the minimum-norm pseudo-inverse T = B^+ tau clipped to the limits.
-bench/bench_alloc.py compares them: quadprog and daqp are both exact and within about 10 %
-of each other (daqp 0.89x to 1.02x of quadprog's time in the runs docs/thrusters.md
-quotes); quadprog is the default, with which every case-3 result in the docs was computed.
-Both are pinned; the others are optional imports.
+Solvers (``solver``): active_set (the default: the compiled primal active-set methods of
+dps_control.qp_kernels, the whole step in dps_control.allocation_kernels), quadprog
+(Goldfarb-Idnani dual active set, dense; the check of the default, tests/
+test_allocation_kernel.py), daqp (dual active set), osqp (ADMM, sparse), proxsuite
+(proximal augmented Lagrangian), and ``pinv``, the closed-form baseline: the minimum-norm
+pseudo-inverse T = B^+ tau clipped to the limits. bench/bench_alloc.py compares them.
+quadprog and daqp are pinned; the others are optional imports.
 """
 from __future__ import annotations
 
@@ -47,17 +47,19 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from dps_common.marine import DOFS, wrap_angle
+from dps_common.marine import DOFS
 from dps_common.schema import setting
-from dps_common.thrusters import ThrusterLayout, rpm_from_thrust
+from dps_common.thruster_kernels import layout_table
+from dps_common.thrusters import ThrusterLayout
+
+from dps_control import allocation_kernels as ak
+from dps_control import qp_kernels as qk
 
 __all__ = ["SOLVERS", "DEFAULT_SOLVER", "AllocatorConfig", "Allocation", "Allocator",
            "QPProblem", "solve_qp", "kkt_residual", "force_polygon", "make_backend"]
 
-SOLVERS = ("quadprog", "daqp", "osqp", "proxsuite", "pinv")
-DEFAULT_SOLVER = "quadprog"
-#: An azimuth force below this fraction of T_max leaves its angle where it is.
-_DIRECTION_EPS = 1e-6
+SOLVERS = ("active_set", "quadprog", "daqp", "osqp", "proxsuite", "pinv")
+DEFAULT_SOLVER = "active_set"
 #: Sides of the polygon that stands for a full-turn azimuth's disc |F| <= T_max.
 _DISC_SIDES = 16
 #: Largest angle of one chord of a sector polygon (rad).
@@ -142,6 +144,38 @@ class _Backend:
 
     def solve(self, p: QPProblem):  # pragma: no cover - abstract
         raise NotImplementedError
+
+
+class _ActiveSet(_Backend):
+    """The compiled active-set solvers (dps_control.qp_kernels) behind the backend API."""
+
+    name = "active_set"
+
+    def solve(self, p):
+        n = len(p.g)
+        H, g = np.ascontiguousarray(p.H, dtype=float), np.ascontiguousarray(p.g, dtype=float)
+        x = np.zeros(n)
+        if p.A is None or not len(p.A):
+            if np.all(np.isfinite(p.lo)) and np.all(np.isfinite(p.hi)):
+                code = qk.box_qp(H, g, np.ascontiguousarray(p.lo, dtype=float),
+                                 np.ascontiguousarray(p.hi, dtype=float), n, x,
+                                 np.zeros((n + 3, n + 1)), np.zeros(n, dtype=np.int64))
+                return (x, "solved") if code == qk.SOLVED else (None, "active_set: limit")
+        rows = [np.zeros((0, n))] if p.A is None else [np.asarray(p.A, dtype=float)]
+        rhs = [np.zeros(0)] if p.b is None else [np.asarray(p.b, dtype=float)]
+        eye = np.eye(n)
+        fin_hi, fin_lo = np.isfinite(p.hi), np.isfinite(p.lo)
+        rows += [eye[fin_hi], -eye[fin_lo]]
+        rhs += [p.hi[fin_hi], -p.lo[fin_lo]]
+        C, d = np.ascontiguousarray(np.vstack(rows)), np.concatenate(rhs)
+        m = len(d)
+        x = np.where(fin_lo, np.maximum(p.lo, 0.0), 0.0)
+        x = np.where(fin_hi, np.minimum(x, p.hi), x)
+        if np.any(C @ x > d + 1e-12):
+            return None, "active_set: 0 clipped into the box must satisfy A x <= b"
+        code = qk.ineq_qp(H, g, C, d, n, m, x, np.zeros((n + m + 1, n + m + 2)),
+                          np.zeros(m, dtype=np.int64))
+        return (x, "solved") if code == qk.SOLVED else (None, "active_set: iteration limit")
 
 
 class _Quadprog(_Backend):
@@ -267,7 +301,8 @@ class _Proxsuite(_Backend):
         return np.clip(np.array(qp.results.x, dtype=float), p.lo, p.hi), "solved"
 
 
-_BACKENDS = {"quadprog": _Quadprog, "daqp": _Daqp, "osqp": _Osqp, "proxsuite": _Proxsuite}
+_BACKENDS = {"active_set": _ActiveSet, "quadprog": _Quadprog, "daqp": _Daqp, "osqp": _Osqp,
+             "proxsuite": _Proxsuite}
 
 
 def make_backend(name):
@@ -293,9 +328,11 @@ class Allocator:
 
     ``allocate(tau, thrust, angle, available)`` takes the demand and the thrusters' measured
     state (thrusters/state: thrust N, angle rad, available) of the same step and returns an
-    Allocation. It keeps the previous command (for the rate limits) and the azimuth angle
-    commands; a thruster that is unavailable, or becomes available again, restarts its rate
-    limit from its measured thrust.
+    Allocation. It keeps the previous command (for the rate limits; ``state``, the kernels'
+    AS: thrusts, availability, whether there is one); a thruster that is unavailable, or
+    becomes available again, restarts its rate limit from its measured thrust. The
+    arithmetic is dps_control.allocation_kernels: all of it compiled with the default
+    solver (active_set), the QPs handed to the named solver otherwise.
     """
 
     def __init__(self, layout: ThrusterLayout, dt: float, config: AllocatorConfig | None = None):
@@ -309,106 +346,30 @@ class Allocator:
         self.Q = self.config.error_weight * np.array(self.config.priority)   # on e / S
         self.step_fraction = (self.config.rate_factor * self.dt / (2.0 * layout.T_n)
                               if self.config.rate_factor > 0 else np.full(layout.m, np.inf))
-        self.backend = None if self.config.solver == "pinv" else make_backend(
-            self.config.solver)
-        self._cache = {}
-        self._B_fixed = None if layout.azimuth.any() else layout.force_matrix(layout.alpha0)
-        self.reset()
+        solver = self.config.solver
+        self.backend = None if solver in ("pinv", DEFAULT_SOLVER) else make_backend(solver)
+        m = layout.m
+        self.table = layout_table(layout, self.dt)
+        self.data = np.concatenate([self.scale, self.Q])
+        polys = [force_polygon(layout, i) if layout.azimuth[i] else [] for i in range(m)]
+        self.npoly = np.array([len(p) for p in polys], dtype=np.int64)
+        self.poly = np.zeros((m, max(1, int(self.npoly.max())), 3))
+        for i, rows in enumerate(polys):
+            for k, (normal, offset) in enumerate(rows):
+                self.poly[i, k] = normal[0], normal[1], offset
+        self.state = np.zeros(2 * m + 1)
+        self._ts = np.zeros((ak.TS_ROWS, m))
+        self._res = np.zeros(ak.RES_SIZE)
 
     def reset(self):
         """Forget the previous command (the next rate limit starts from the measured thrust)."""
-        self.prev_thrust = None
-        self.prev_available = None
+        self.state[:] = 0.0
 
-    # -- pieces ---------------------------------------------------------------------------
-    def _bounds(self, x_prev, idx):
-        """Normalised bounds of thrusters idx (thrust limits cut by the rate limit)."""
-        lay = self.layout
-        lo = np.where(lay.azimuth[idx], 0.0, -1.0)
-        hi = np.ones(len(idx))
-        step = self.step_fraction[idx]
-        return np.maximum(lo, x_prev - step), np.minimum(hi, x_prev + step)
-
-    def _box_problem(self, Bn, tau_n, lo, hi, key=None):
-        """QPProblem of the box-constrained allocation (normalised thrusts x = T / T_max).
-
-        ``key`` (hashable) caches H and Q B for a Bn that recurs (fixed-thruster layouts:
-        one per availability pattern).
-        """
-        cached = self._cache.get(key) if key is not None else None
-        if cached is None:
-            n = Bn.shape[1]
-            QB = self.Q[:, None] * Bn
-            H = 2.0 * (np.eye(n) + Bn.T @ QB)
-            cached = (QB, H)
-            if key is not None:
-                self._cache[key] = cached
-        QB, H = cached
-        g = -2.0 * (QB.T @ tau_n)
-        return QPProblem(H, g, lo, hi)
-
-    def _pinv(self, Bn, tau_n, lo, hi):
-        return np.clip(np.linalg.pinv(Bn) @ tau_n, lo, hi)
-
-    def _solve(self, p, Bn, tau_n):
-        if self.backend is None:
-            return self._pinv(Bn, tau_n, p.lo, p.hi), "solved"
-        x, status = self.backend.solve(p)
-        if x is None:
-            return self._pinv(Bn, tau_n, p.lo, p.hi), status
-        return np.clip(x, p.lo, p.hi), status        # solvers' round-off past a bound
-
-    def _azimuth_angles(self, tau_r, angle, idx_av, x_prev):
-        """Return the new angles of the available azimuths: towards the direction QP's force."""
-        lay = self.layout
-        az = [i for i in idx_av if lay.azimuth[i]]
-        fixed = [i for i in idx_av if not lay.azimuth[i]]
-        new = angle.copy()
-        if not az:
-            return new
-        # variables: fixed thrusters' x, then (u, v) per azimuth (force / T_max)
-        nf, na = len(fixed), len(az)
-        Bn = np.zeros((3, nf + 2 * na))
-        if fixed:
-            Bn[:, :nf] = lay.force_matrix(angle)[:, fixed] * lay.T_max[fixed]
-        for j, i in enumerate(az):
-            Bn[:, nf + 2 * j] = (1.0, 0.0, -lay.y[i])
-            Bn[:, nf + 2 * j + 1] = (0.0, 1.0, lay.x[i])
-            Bn[:, nf + 2 * j:nf + 2 * j + 2] *= lay.T_max[i]
-        Bn = Bn / self.scale[:, None]
-        lo = np.full(nf + 2 * na, -np.inf)
-        hi = np.full(nf + 2 * na, np.inf)
-        if fixed:
-            lo[:nf], hi[:nf] = self._bounds(x_prev[fixed], np.array(fixed))
-        rows, rhs = [], []
-        for j, i in enumerate(az):
-            for normal, offset in force_polygon(lay, i):
-                row = np.zeros(nf + 2 * na)
-                row[nf + 2 * j:nf + 2 * j + 2] = normal
-                rows.append(row)
-                rhs.append(offset)
-        p = self._box_problem(Bn, tau_r / self.scale, lo, hi)
-        p.A, p.b = np.array(rows), np.array(rhs)
-        if self.backend is None:
-            x = np.linalg.pinv(Bn) @ (tau_r / self.scale)
-        else:
-            x, _ = self.backend.solve(p)
-            if x is None:
-                x = np.linalg.pinv(Bn) @ (tau_r / self.scale)
-        h = self.dt
-        for j, i in enumerate(az):
-            u, v = x[nf + 2 * j], x[nf + 2 * j + 1]
-            if math.hypot(u, v) <= _DIRECTION_EPS:
-                continue                                   # no force wanted: keep the angle
-            want = math.atan2(v, u)
-            a0 = angle[i]
-            turn = (wrap_angle(want - a0) if lay.full_turn[i] else
-                    min(max(want, lay.alpha_min[i]), lay.alpha_max[i]) - a0)
-            step = min(max(turn, -lay.slew[i] * h), lay.slew[i] * h)
-            a1 = a0 + step
-            new[i] = (wrap_angle(a1) if lay.full_turn[i] else
-                      min(max(a1, lay.alpha_min[i]), lay.alpha_max[i]))
-        return new
+    @property
+    def prev_thrust(self):
+        """The previous command's thrust (m,) N, or None before the first step."""
+        m = self.layout.m
+        return self.state[:m].copy() if self.state[2 * m] else None
 
     # -- the step -------------------------------------------------------------------------
     def allocate(self, tau, thrust, angle, available):
@@ -416,62 +377,64 @@ class Allocator:
         lay = self.layout
         m = lay.m
         tau = np.asarray(tau, dtype=float).reshape(3)
-        thrust = np.asarray(thrust, dtype=float).reshape(m)
-        angle = np.asarray(angle, dtype=float).reshape(m)
-        available = np.asarray(available, dtype=bool).reshape(m)
+        thrust = np.ascontiguousarray(np.asarray(thrust, dtype=float).reshape(m))
+        angle = np.ascontiguousarray(np.asarray(angle, dtype=float).reshape(m))
+        available = np.ascontiguousarray(np.asarray(available, dtype=bool).reshape(m))
         for label, a in (("tau", tau), ("thrust", thrust), ("angle", angle)):
             if not np.all(np.isfinite(a)):
                 raise ValueError(f"allocator: {label} is not finite: {a.tolist()}")
-        angle = np.where(lay.azimuth, angle, lay.fixed_angle)
-        B_meas = self._B_fixed if self._B_fixed is not None else lay.force_matrix(angle)
-        down = ~available
-        tau_fixed = B_meas[:, down] @ thrust[down] if down.any() else np.zeros(3)
-        tau_r = tau - tau_fixed
-        # previous normalised command; measured thrust where there is none
-        x_meas = thrust / lay.T_max
-        if self.prev_thrust is None:
-            x_prev = x_meas.copy()
+        ts, res = self._ts, self._res
+        if self.config.solver == DEFAULT_SOLVER:
+            code = ak.allocate(tau, thrust, angle, available, self.table, self.data,
+                               self.step_fraction, self.poly, self.npoly, self.state, self.dt,
+                               ts, res)
+            status = "solved" if code == qk.SOLVED else "active_set: iteration limit"
         else:
-            restart = ~self.prev_available
-            x_prev = np.where(restart, x_meas, self.prev_thrust / lay.T_max)
-        idx = np.flatnonzero(available)
-        cmd_angle = self._azimuth_angles(tau_r, angle, idx, x_prev)
-        x = np.zeros(m)
+            status = self._staged(tau, thrust, angle, available)
+        return Allocation(thrust=ts[ak.TS_T].copy(), rpm=ts[ak.TS_RPM].copy(),
+                          angle=ts[ak.TS_CMD].copy(), tau_demand=tau,
+                          tau_allocated=res[0:3].copy(), tau_unattained=res[3:6].copy(),
+                          tau_fixed=res[6:9].copy(), available=available.copy(),
+                          status=status, objective=float(res[9]))
+
+    def _staged(self, tau, thrust, angle, available):
+        """Run the kernels' stages with the QPs solved by the configured solver (or pinv)."""
+        m, ts, res = self.layout.m, self._ts, self._res
+        nmax = 2 * m
+        var = np.zeros(nmax, dtype=np.int64)
+        Bn, H = np.zeros((3, nmax)), np.zeros((nmax, nmax))
+        g, lo, hi = np.zeros(nmax), np.zeros(nmax), np.zeros(nmax)
+        tau_r = ak.measured(tau, thrust, angle, available, self.table, self.state, ts, res)
         status = "solved"
-        objective = float((tau_r / self.scale) @ (self.Q * (tau_r / self.scale)))
-        if len(idx):
-            if lay.azimuth.any():
-                # along the new angle: the component of the previous thrust on it
-                x_prev = np.where(lay.azimuth, np.maximum(
-                    0.0, x_prev * np.cos(cmd_angle - angle)), x_prev)
-            key = None
-            if self._B_fixed is not None:
-                key = available.tobytes()
-                Bn = self._cache.get(("Bn", key))
-                if Bn is None:
-                    Bn = self._cache[("Bn", key)] = (self._B_fixed[:, idx] * lay.T_max[idx]
-                                                     / self.scale[:, None])
-            else:
-                Bn = (lay.force_matrix(cmd_angle)[:, idx] * lay.T_max[idx]
-                      / self.scale[:, None])
-            lo, hi = self._bounds(x_prev[idx], idx)
-            tau_n = tau_r / self.scale
-            p = self._box_problem(Bn, tau_n, lo, hi, key)
-            xi, status = self._solve(p, Bn, tau_n)
-            x[idx] = xi
-            e = tau_n - Bn @ xi
-            objective = float(xi @ xi + e @ (self.Q * e))
-        T = x * lay.T_max
-        T[down] = 0.0
-        cmd_angle = np.where(down, angle, cmd_angle)
-        B_cmd = self._B_fixed if self._B_fixed is not None else lay.force_matrix(cmd_angle)
-        tau_alloc = B_cmd @ T + tau_fixed
-        self.prev_thrust = np.where(down, thrust, T)
-        self.prev_available = available.copy()
-        return Allocation(thrust=T, rpm=rpm_from_thrust(lay.K, T), angle=cmd_angle,
-                          tau_demand=tau, tau_allocated=tau_alloc,
-                          tau_unattained=tau - tau_alloc, tau_fixed=tau_fixed,
-                          available=available.copy(), status=status, objective=objective)
+        if np.any(available & self.layout.azimuth):
+            A, b = np.zeros((self.poly.shape[1] * m, nmax)), np.zeros(self.poly.shape[1] * m)
+            nv, nf, rows = ak.direction_problem(np.array(tau_r), available, self.table,
+                                                self.data, self.step_fraction, self.poly,
+                                                self.npoly, ts, var, Bn, H, g, lo, hi, A, b)
+            p = QPProblem(H[:nv, :nv].copy(), g[:nv].copy(), lo[:nv].copy(), hi[:nv].copy(),
+                          A[:rows, :nv].copy(), b[:rows].copy())
+            x, status = self._solve(p, Bn[:, :nv], np.array(tau_r) / self.scale)
+            ak.turn_azimuths(np.ascontiguousarray(x), nv, nf, var, self.table, self.dt, ts)
+        n = ak.main_problem(np.array(tau_r), available, self.table, self.data,
+                            self.step_fraction, ts, var, Bn, H, g, lo, hi)
+        x = np.zeros(nmax)
+        if n:
+            p = QPProblem(H[:n, :n].copy(), g[:n].copy(), lo[:n].copy(), hi[:n].copy())
+            xi, status = self._solve(p, Bn[:, :n], np.array(tau_r) / self.scale)
+            x[:n] = np.clip(xi, p.lo, p.hi)          # solvers' round-off past a bound
+        ak.finish(x, n, var, tau, np.array(tau_r), available, thrust, self.table, self.data,
+                  self.state, Bn, ts, res)
+        return status
+
+    def _solve(self, p, Bn, tau_n):
+        """Solve p with the backend; the clipped pseudo-inverse for pinv or a failure."""
+        if self.backend is not None:
+            x, status = self.backend.solve(p)
+            if x is not None:
+                return x, status
+        else:
+            status = "solved"
+        return np.clip(np.linalg.pinv(Bn) @ tau_n, p.lo, p.hi), status
 
 
 def force_polygon(lay, i):

@@ -58,10 +58,12 @@ from typing import NamedTuple
 
 import numpy as np
 from dps_common import schema
-from dps_common.marine import DEFAULT_DT, DOFS, check_spd, wrap_angle
+from dps_common.marine import DEFAULT_DT, DOFS, check_spd
 from dps_common.schema import setting
 from dps_common.sensing import SensorFigures
 from dps_common.vessel import default_vessel
+
+from dps_control import observer_kernels as ok
 
 __all__ = ["ObserverConfig", "Estimate", "WaveFilterEKF", "N_STATES", "IXI1", "IXI2",
            "IETA", "IB", "INU", "IBETA", "wave_gain"]
@@ -69,10 +71,6 @@ __all__ = ["ObserverConfig", "Estimate", "WaveFilterEKF", "N_STATES", "IXI1", "I
 N_STATES = 18
 IXI1, IXI2, IETA, IB, INU, IBETA = (slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12),
                                     slice(12, 15), slice(15, 18))
-_PSI = 8          # index of psi in x
-_ETA_ROWS, _XI2_ROWS = np.arange(6, 9), np.arange(3, 6)
-#: columns of x a measurement of coordinate i sees: eta_i + xi2_i + beta_i
-_SEEN = tuple((6 + i, 3 + i, 15 + i) for i in range(3))
 
 
 @dataclass
@@ -144,19 +142,6 @@ class Estimate(NamedTuple):
     innovation: np.ndarray  # y - y_hat before the correction (NaN where not measured)
 
 
-def _phi_psi(A, h):
-    """(Phi, Psi) of A = F h for a stack (B, n, n), 4th-order series (Horner form).
-
-    Psi = h (I + A/2 + A^2/6 + A^3/24) ~ int_0^h expm(F s) ds and Phi = I + A Psi / h =
-    I + A + A^2/2 + A^3/6 + A^4/24 ~ expm(F h).
-    """
-    eye = np.eye(A.shape[-1])
-    S = eye + A / 4.0
-    S = eye + np.matmul(A, S) / 3.0
-    S = eye + np.matmul(A, S) / 2.0
-    return eye + np.matmul(A, S), h * S
-
-
 class WaveFilterEKF:
     """The observer for B vessels (see the module docstring); nominal M, D (3, 3)."""
 
@@ -194,20 +179,15 @@ class WaveFilterEKF:
         self.Kw = wave_gain(self.sigma_w, self.w0, self.lam)
         self._F0 = self._linear_part()
         self.Qc = self._process_noise()
-        self._Qh = (0.5 * self.dt) * self.Qc
-        self._LT = np.ascontiguousarray(self._linear_matrix().T)
-        self._MinvT = np.ascontiguousarray(self.Minv.T)
-        self._Minv_c0 = self.Minv[:, 0].copy()
-        self._Minv_c1 = self.Minv[:, 1].copy()
-        self._F = np.broadcast_to(self._F0, (self.batch, N_STATES, N_STATES)).copy()
-        self._F[:, 8, 14] = 1.0
-        self._F[:, INU, 11] = self.Minv[:, 2]
-        self._tau_term = np.zeros((self.batch, N_STATES))
-        # xi2_dot = [-w0^2, -2 lambda w0] . [xi1, xi2] per coordinate
-        self._WT = np.vstack((np.diag(-(self.w0 ** 2)), np.diag(-2.0 * self.lam * self.w0)))
+        # the kernels' data (dps_control.observer_kernels)
+        self.Fc = self._linear_matrix()
+        self.Qh = (0.5 * self.dt) * self.Qc
+        self.OV = self._settings_vector()
         self.x = None
         self.P = None
         self.k = None       # last step estimated
+        self._work = np.zeros((ok.WORK, N_STATES, N_STATES))
+        self._out = np.zeros((8, 3))
 
     # ------------------------------------------------------------------------ model
     def _linear_part(self):
@@ -244,101 +224,25 @@ class WaveFilterEKF:
         L[INU, 11] = self.Minv[:, 2]                  # M^-1 [0, 0, b_N]
         return L
 
-    def derivative(self, x, tau_term):
-        """Return x_dot (B, 18) of the process model without noise.
-
-        ``tau_term`` (B, 18): M^-1 tau in the nu rows, zero elsewhere (tau body frame).
-        """
-        out = np.matmul(x, self._LT)
-        out += tau_term
-        psi = x[:, _PSI]
-        c, s = np.cos(psi), np.sin(psi)
-        u, v = x[:, 12], x[:, 13]
-        bx, by = x[:, 9], x[:, 10]
-        out[:, 6] += c * u - s * v                    # J(psi) nu, x and y
-        out[:, 7] += s * u + c * v
-        lx = c * bx + s * by                          # J(psi)^T b, x and y
-        ly = c * by - s * bx
-        out[:, INU] += lx[:, None] * self._Minv_c0 + ly[:, None] * self._Minv_c1
-        return out
-
-    def jacobian(self, x):
-        """Return F = d x_dot / d x (B, 18, 18) at x (B, 18), in a buffer reused per call."""
-        F = self._F
-        psi = x[:, _PSI]
-        c, s = np.cos(psi), np.sin(psi)
-        u, v = x[:, 12], x[:, 13]
-        bx, by = x[:, 9], x[:, 10]
-        F[:, 6, _PSI] = -s * u - c * v
-        F[:, 7, _PSI] = c * u - s * v
-        F[:, 6, 12], F[:, 6, 13] = c, -s
-        F[:, 7, 12], F[:, 7, 13] = s, c
-        # nu_dot = M^-1 (... + J^T b): d/dpsi J^T b = [-s bx + c by, -c bx - s by, 0]
-        dx, dy = -s * bx + c * by, -c * bx - s * by
-        F[:, INU, _PSI] = dx[:, None] * self._Minv_c0 + dy[:, None] * self._Minv_c1
-        # d/db of M^-1 J^T b: columns M^-1 J^T e_x, M^-1 J^T e_y (J^T e_x = [c, -s, 0], ...)
-        F[:, INU, 9] = c[:, None] * self._Minv_c0 - s[:, None] * self._Minv_c1
-        F[:, INU, 10] = s[:, None] * self._Minv_c0 + c[:, None] * self._Minv_c1
-        return F
+    def _settings_vector(self):
+        """Lay out the kernels' OV: variances, wave coefficients, initial mean and covariance."""
+        cfg = self.config
+        deg = np.array([1.0, 1.0, math.pi / 180.0])
+        OV = np.zeros(ok.OV_SIZE)
+        OV[ok.OV_R:ok.OV_R + 3] = self.r
+        OV[ok.OV_WA:ok.OV_WA + 3] = -(self.w0 ** 2)
+        OV[ok.OV_WB:ok.OV_WB + 3] = -2.0 * self.lam * self.w0
+        OV[ok.OV_ETA0:ok.OV_ETA0 + 3] = np.array(cfg.initial_eta, dtype=float) * deg
+        OV[ok.OV_VAR0:ok.OV_VAR0 + 3] = (np.array(cfg.initial_std, dtype=float) * deg) ** 2
+        OV[ok.OV_VARM:ok.OV_VARM + 3] = self.r + self.sigma_beta ** 2
+        nu_std = np.array(cfg.initial_nu_std, dtype=float) * deg
+        OV[ok.OV_DIAG:ok.OV_DIAG + N_STATES] = np.concatenate((
+            self.sigma_w ** 2 / self.w0 ** 2, self.sigma_w ** 2, OV[ok.OV_VAR0:ok.OV_VAR0 + 3],
+            self.sigma_b ** 2, nu_std ** 2, self.sigma_beta ** 2))
+        OV[ok.OV_FROM] = bool(cfg.initial_from_measurement)
+        return OV
 
     # ------------------------------------------------------------------------ steps
-    def start(self, meas):
-        """Set the initial mean and covariance from the settings and the first measurement."""
-        cfg, B = self.config, self.batch
-        deg = np.array([1.0, 1.0, math.pi / 180.0])
-        x = np.zeros((B, N_STATES))
-        P = np.zeros((B, N_STATES, N_STATES))
-        eta0 = np.array(cfg.initial_eta, dtype=float) * deg
-        var_eta = (np.array(cfg.initial_std, dtype=float) * deg) ** 2
-        x[:, IETA] = eta0
-        measured = np.zeros(3, dtype=bool)
-        if cfg.initial_from_measurement:
-            if meas.gnss_valid:
-                x[:, 6:8] = meas.position
-                measured[0:2] = True
-            if meas.gyro_valid:
-                x[:, 8] = meas.heading
-                measured[2] = True
-        total = self.r + self.sigma_beta ** 2
-        var_eta = np.where(measured, total, var_eta)
-        wave_var = np.stack((self.sigma_w ** 2 / self.w0 ** 2, self.sigma_w ** 2))
-        nu_std = np.array(cfg.initial_nu_std, dtype=float) * deg
-        diag = np.concatenate((wave_var[0], wave_var[1], var_eta, self.sigma_b ** 2,
-                               nu_std ** 2, self.sigma_beta ** 2))
-        P[:] = np.diag(diag)
-        self.x, self.P = x, P
-        return measured
-
-    def predict(self, tau):
-        """Advance mean and covariance by one step with tau (B, 3) held over it."""
-        h = self.dt
-        x = self.x
-        Phi, Psi = _phi_psi(self.jacobian(x) * h, h)
-        tau_term = self._tau_term
-        tau_term[:, INU] = np.matmul(tau, self._MinvT)
-        # local linearisation: x + int_0^h expm(F s) ds f(x), exact for the linear part
-        self.x = x + np.matmul(Psi, self.derivative(x, tau_term)[:, :, None])[:, :, 0]
-        PhiT = np.swapaxes(Phi, 1, 2)
-        # P = Phi P Phi^T + (Phi Qc Phi^T + Qc) h/2 = Phi (P + Qc h/2) Phi^T + Qc h/2
-        P = np.matmul(np.matmul(Phi, self.P + self._Qh), PhiT) + self._Qh
-        self.P = 0.5 * (P + np.swapaxes(P, 1, 2))
-
-    def correct(self, i, y):
-        """Scalar update with coordinate i (0 x, 1 y, 2 psi) measured as y (B,); innovation."""
-        a, b, c = _SEEN[i]
-        x, P = self.x, self.P
-        yhat = x[:, a] + x[:, b] + x[:, c]
-        innov = y - yhat
-        if i == 2:
-            innov = wrap_angle(np.asarray(innov, dtype=float))
-            innov = np.asarray(innov, dtype=float).reshape(self.batch)
-        PHt = P[:, :, a] + P[:, :, b] + P[:, :, c]                       # (B, 18)
-        S = PHt[:, a] + PHt[:, b] + PHt[:, c] + self.r[i]                # (B,)
-        K = PHt / S[:, None]
-        self.x = x + K * innov[:, None]
-        self.P = P - K[:, :, None] * PHt[:, None, :]
-        return innov
-
     def update(self, k, meas, tau_prev):
         """Estimate of step k from its measurements and the thrust of step k-1 (B, 3).
 
@@ -347,41 +251,35 @@ class WaveFilterEKF:
         since the last call are predicted with tau_prev held.
         """
         k = int(k)
-        innovation = np.full((self.batch, 3), np.nan)
-        if self.x is None:
-            self.start(meas)
+        B = self.batch
+        first = self.x is None
+        steps = 0
+        if first:
+            self.x, self.P = np.zeros((B, N_STATES)), np.zeros((B, N_STATES, N_STATES))
+            tau = np.zeros((B, 3))
         else:
             if k <= self.k:
                 raise ValueError(f"observer: step {k} after step {self.k}; steps must "
                                  f"increase")
-            tau = np.asarray(tau_prev, dtype=float).reshape(self.batch, 3)
-            for _ in range(k - self.k):
-                self.predict(tau)
-            if meas.gnss_valid:
-                innovation[:, 0] = self.correct(0, meas.position[:, 0])
-                innovation[:, 1] = self.correct(1, meas.position[:, 1])
-            if meas.gyro_valid:
-                innovation[:, 2] = self.correct(2, meas.heading)
+            steps = k - self.k
+            tau = np.ascontiguousarray(np.asarray(tau_prev, dtype=float).reshape(B, 3))
+        y = np.full((B, 3), np.nan)
+        gnss, gyro = bool(meas.gnss_valid), bool(meas.gyro_valid)
+        if gnss:
+            y[:, 0:2] = np.asarray(meas.position, dtype=float).reshape(B, 2)
+        if gyro:
+            y[:, 2] = np.asarray(meas.heading, dtype=float).reshape(B)
+        est = np.empty((B, 8, 3))
+        for b in range(B):
+            ok.update(first, steps, self.x[b], self.P[b], tau[b], gnss, gyro, y[b], self.Fc,
+                      self.Minv, self.Qh, self.OV, self.dt, self._work, est[b])
         self.k = k
-        return self.estimate(innovation)
+        return Estimate(*(est[:, i].copy() for i in range(8)))
 
-    def estimate(self, innovation=None):
-        """Return the current estimate (Estimate)."""
-        x, P = self.x, self.P
-        eta = x[:, IETA].copy()
-        eta[:, 2] = wrap_angle(eta[:, 2])
-        psi = x[:, _PSI]
-        c, s = np.cos(psi), np.sin(psi)
-        w = np.matmul(x[:, 0:6], self._WT)                 # xi2_dot, earth frame
-        nu_wave = np.empty((self.batch, 3))
-        nu_wave[:, 0] = c * w[:, 0] + s * w[:, 1]
-        nu_wave[:, 1] = c * w[:, 1] - s * w[:, 0]
-        nu_wave[:, 2] = w[:, 2]
-        d = np.diagonal(P, axis1=1, axis2=2)
-        cross = P[:, _ETA_ROWS, _XI2_ROWS]
-        var_total = d[:, IETA] + d[:, IXI2] + 2.0 * cross
-        if innovation is None:
-            innovation = np.full((self.batch, 3), np.nan)
-        return Estimate(eta, x[:, INU].copy(), x[:, IXI2].copy(), nu_wave, x[:, IB].copy(),
-                        np.sqrt(np.maximum(var_total, 0.0)),
-                        np.sqrt(np.maximum(d[:, INU], 0.0)), innovation)
+    def estimate(self):
+        """Return the current estimate (Estimate; innovation NaN)."""
+        est = np.empty((self.batch, 8, 3))
+        nan = np.full(3, np.nan)
+        for b in range(self.batch):
+            ok.estimate(self.x[b], self.P[b], self.OV, nan, est[b])
+        return Estimate(*(est[:, i].copy() for i in range(8)))

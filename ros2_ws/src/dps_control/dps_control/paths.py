@@ -29,12 +29,14 @@ import yaml
 from dps_common import yamlio
 from dps_common.schema import SettingError, setting
 
+from . import reference_kernels as rk
 from .reference import ReferenceModel
 
 __all__ = ["PathError", "PathConfig", "COLUMNS", "FILE_COLUMNS", "TAIL_S", "case1_path",
            "case2_path", "case3_path", "CASE3_HEADING_DEG", "CASE3_DURATION_S", "case_path",
            "case_duration", "validate_table", "load_path", "save_path",
-           "PathSchedule", "ReferenceSample", "ReferenceGenerator", "reference_trajectory"]
+           "PathSchedule", "ReferenceSample", "ReferenceGenerator", "reference_trajectory",
+           "reference_arrays"]
 
 COLUMNS = ("time_s", "x_m", "y_m", "psi_rad")
 FILE_COLUMNS = ("time_s", "x_m", "y_m", "psi_deg")
@@ -314,6 +316,11 @@ class PathSchedule:
         i = int(np.searchsorted(self.times, float(t) + 1e-9, side="right")) - 1
         return max(i, 0)
 
+    def indices(self, t):
+        """Index of the active row at each time of the array t (index(), vectorised)."""
+        i = np.searchsorted(self.times, np.asarray(t, dtype=float) + 1e-9, side="right") - 1
+        return np.maximum(i, 0).astype(np.int64)
+
     def target(self, t):
         """(eta_target (3,), waypoint_index) active at time t (s)."""
         i = self.index(t)
@@ -332,15 +339,25 @@ def reference_trajectory(table, dt, n_steps, **ref_kwargs):
     so the reference of step k is a pure function of k. Returns (eta_d (n, 3),
     eta_d_dot (n, 3), waypoint_index (n,) int).
     """
-    gen = ReferenceGenerator(table, dt, **ref_kwargs)
-    n = int(n_steps)
-    eta_d = np.empty((n, 3))
-    eta_d_dot = np.empty((n, 3))
-    idx = np.empty(n, dtype=np.int64)
-    for k in range(n):
-        smp = gen.advance_to(k)
-        eta_d[k], eta_d_dot[k], idx[k] = smp.eta_d, smp.eta_d_dot, smp.index
+    eta_d, eta_d_dot, _, idx = reference_arrays(table, dt, n_steps, **ref_kwargs)
     return eta_d, eta_d_dot, idx
+
+
+def reference_arrays(table, dt, n_steps, tail_s=TAIL_S, **ref_kwargs):
+    """Compute the reference of steps 0 .. n_steps-1 in one kernel call.
+
+    Returns (eta_d, eta_d_dot, eta_target (n, 3), waypoint_index (n,) int), the same bits as
+    ReferenceGenerator.advance_to gives step by step.
+    """
+    schedule = PathSchedule(table, tail_s=tail_s)
+    ref_kwargs.setdefault("eta0", schedule.table[0, 1:4])
+    model = ReferenceModel(dt=dt, **ref_kwargs)
+    n = int(n_steps)
+    idx = schedule.indices(np.arange(n) * float(dt))
+    targets = np.ascontiguousarray(schedule.table[idx, 1:4])
+    out = np.empty((n, 6))
+    rk.run(model.state, targets, model.settings, model.dt, out, np.zeros((5, 9)))
+    return out[:, 0:3].copy(), out[:, 3:6].copy(), targets, idx
 
 
 class ReferenceSample(NamedTuple):

@@ -12,7 +12,8 @@ limit is active the outward component of a_d is removed (acceleration anti-windu
 filter comes off the limit without a lag-induced overshoot. The heading target enters
 through the wrapped error ``wrap(r_psi - psi_d)``, so a target across +-180 deg is reached
 the short way round. Each step is one RK4 step of length dt: deterministic, a pure function
-of the initial pose and the sequence of targets.
+of the initial pose and the sequence of targets. The arithmetic is the compiled kernel
+dps_control.reference_kernels; ReferenceModel holds its state and settings.
 """
 from __future__ import annotations
 
@@ -23,6 +24,8 @@ import numpy as np
 from dps_common import schema
 from dps_common.marine import DEFAULT_DT, wrap_angle
 from dps_common.schema import setting
+
+from dps_control import reference_kernels as rk
 
 __all__ = ["ReferenceConfig", "ReferenceModel"]
 
@@ -72,10 +75,14 @@ class ReferenceModel:
         if eta0.shape != (3,) or not np.all(np.isfinite(eta0)):
             raise ValueError(f"reference: eta0 = {eta0.tolist()} must be 3 finite numbers")
         self.eta0 = eta0
-        c2 = (2.0 * self.zeta + 1.0) * self.omega
-        c1 = (2.0 * self.zeta + 1.0) * self.omega ** 2
-        c0 = self.omega ** 3
-        self._k = (c0.tolist(), c1.tolist(), c2.tolist())
+        RC = np.zeros(rk.RC_SIZE)
+        RC[rk.RC_C0:rk.RC_C0 + 3] = self.omega ** 3
+        RC[rk.RC_C1:rk.RC_C1 + 3] = (2.0 * self.zeta + 1.0) * self.omega ** 2
+        RC[rk.RC_C2:rk.RC_C2 + 3] = (2.0 * self.zeta + 1.0) * self.omega
+        RC[rk.RC_VMAX], RC[rk.RC_RMAX], RC[rk.RC_RAW] = self.v_max, self.r_max, self.raw_steps
+        self.settings = RC
+        self._out = np.zeros(6)
+        self._work = np.zeros((5, 9))
         self.reset()
 
     def reset(self, eta0=None):
@@ -85,39 +92,19 @@ class ReferenceModel:
             if eta0.shape != (3,) or not np.all(np.isfinite(eta0)):
                 raise ValueError(f"reference: eta0 = {eta0.tolist()} must be 3 finite numbers")
             self.eta0 = eta0.copy()
-        self.x = [float(v) for v in self.eta0]     # eta_d, heading unwrapped internally
-        self.v = [0.0, 0.0, 0.0]
-        self.a = [0.0, 0.0, 0.0]
-
-    # ------------------------------------------------------------------ internals
-    # Plain Python floats: the filter runs once per control step and small numpy arrays
-    # would cost ten times more than the arithmetic.
-    def _sat(self, v):
-        vx, vy, r = v
-        n = math.hypot(vx, vy)
-        if n > self.v_max:
-            f = self.v_max / n
-            vx, vy = vx * f, vy * f
-        rm = self.r_max
-        r = rm if r > rm else (-rm if r < -rm else r)
-        return [vx, vy, r]
-
-    def _deriv(self, x, v, a, r):
-        vs = self._sat(v)
-        err = [r[0] - x[0], r[1] - x[1], wrap_angle(r[2] - x[2])]
-        c0, c1, c2 = self._k
-        adot = [c0[i] * err[i] - c2[i] * a[i] - c1[i] * vs[i] for i in range(3)]
-        return vs, a, adot
+        #: the filter's state [eta_d (heading unwrapped), v_d, a_d] (9,)
+        self.state = np.zeros(9)
+        self.state[0:3] = self.eta0
 
     @property
     def eta_d(self):
         """Current eta_d (3,), heading wrapped to (-pi, pi]."""
-        return np.array([self.x[0], self.x[1], wrap_angle(self.x[2])])
+        return np.array([self.state[0], self.state[1], wrap_angle(float(self.state[2]))])
 
     @property
     def eta_d_dot(self):
-        """Current eta_d_dot (3,) (earth frame, speed-limited)."""
-        return np.array(self._sat(self.v))
+        """Current eta_d_dot (3,) (earth frame; the state's velocity, kept within the limits)."""
+        return self.state[3:6].copy()
 
     def step(self, eta_target):
         """Advance one dt towards ``eta_target`` (x m, y m, psi rad).
@@ -125,44 +112,10 @@ class ReferenceModel:
         Returns the new (eta_d, eta_d_dot), each (3,), heading wrapped to (-pi, pi].
         """
         try:
-            r = [float(v) for v in eta_target]
+            r = np.array([float(v) for v in eta_target])
         except (TypeError, ValueError):
             raise ValueError(f"reference: eta_target = {eta_target!r} must be 3 numbers") from None
-        if len(r) != 3 or not all(math.isfinite(v) for v in r):
-            raise ValueError(f"reference: eta_target = {r} must be 3 finite numbers")
-        if self.raw_steps:
-            self.x = r
-            self.v = [0.0, 0.0, 0.0]
-            self.a = [0.0, 0.0, 0.0]
-            return np.array([r[0], r[1], wrap_angle(r[2])]), np.zeros(3)
-        h = self.dt
-        h2 = 0.5 * h
-        x, v, a = self.x, self.v, self.a
-        k1x, k1v, k1a = self._deriv(x, v, a, r)
-        k2x, k2v, k2a = self._deriv([x[i] + h2 * k1x[i] for i in range(3)],
-                                    [v[i] + h2 * k1v[i] for i in range(3)],
-                                    [a[i] + h2 * k1a[i] for i in range(3)], r)
-        k3x, k3v, k3a = self._deriv([x[i] + h2 * k2x[i] for i in range(3)],
-                                    [v[i] + h2 * k2v[i] for i in range(3)],
-                                    [a[i] + h2 * k2a[i] for i in range(3)], r)
-        k4x, k4v, k4a = self._deriv([x[i] + h * k3x[i] for i in range(3)],
-                                    [v[i] + h * k3v[i] for i in range(3)],
-                                    [a[i] + h * k3a[i] for i in range(3)], r)
-        h6 = h / 6.0
-        self.x = [x[i] + h6 * (k1x[i] + 2.0 * k2x[i] + 2.0 * k3x[i] + k4x[i]) for i in range(3)]
-        v_new = [v[i] + h6 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i]) for i in range(3)]
-        a_new = [a[i] + h6 * (k1a[i] + 2.0 * k2a[i] + 2.0 * k3a[i] + k4a[i]) for i in range(3)]
-        vs = self._sat(v_new)
-        # acceleration anti-windup: on a limit, drop the outward component of a
-        nxy = math.hypot(vs[0], vs[1])
-        if nxy > 0.0 and nxy >= self.v_max * (1.0 - 1e-12):
-            ux, uy = vs[0] / nxy, vs[1] / nxy
-            out = a_new[0] * ux + a_new[1] * uy
-            if out > 0.0:
-                a_new[0] -= out * ux
-                a_new[1] -= out * uy
-        if abs(vs[2]) >= self.r_max * (1.0 - 1e-12) and a_new[2] * vs[2] > 0.0:
-            a_new[2] = 0.0
-        self.v = vs
-        self.a = a_new
-        return self.eta_d, np.array(vs)
+        if len(r) != 3 or not np.all(np.isfinite(r)):
+            raise ValueError(f"reference: eta_target = {r.tolist()} must be 3 finite numbers")
+        rk.step(self.state, r, self.settings, self.dt, self._out, self._work)
+        return self._out[0:3].copy(), self._out[3:6].copy()

@@ -11,7 +11,7 @@ a zero-order hold repeats one force). It records the loads at the start of the s
 ``rec`` (LOADS_REC,): wave, wind, current velocity nu_c and the current's load D nu_c.
 ``Mi`` holds M^-1 (Mi[0]) and M^-1 D (Mi[1]); ``D`` the damping.
 
-Thrusters (one vessel, m thrusters; the data of ``thruster_table``: rows named below):
+Thrusters (one vessel, m thrusters; the table of dps_common.thruster_kernels):
 ``thruster_step`` moves each propeller speed by the exact first-order response to its
 (clipped) command and each azimuth towards its angle at the slew rate (full turns the short
 way round), over the step and to its middle, and gives the hull force B(alpha) T at the
@@ -19,16 +19,14 @@ step start, middle and end; ``fault_state`` the zero/stuck flags of the faults a
 time t (fault table rows: time_s, until_s (inf: open), thruster, mode 0 zero / 1 stuck).
 """
 from dps_common.jit import njit
-from dps_common.kmath import at_limit, sat, sincos, wrap
+from dps_common.kmath import at_limit, sat, wrap
+from dps_common.thruster_kernels import (T_AMAX, T_AMIN, T_AZ, T_DECAY_F, T_DECAY_H, T_FULL,
+                                         T_K, T_NMAX, T_NMIN, T_SLEW, add_force)
 
 from dps_sim.environment_kernels import LOADS_SIZE, loads
 
 #: entries of a step's record: wave, wind, nu_c, D nu_c (3 each)
 LOADS_REC = 12
-# rows of the thruster table
-T_X, T_Y, T_K, T_NMAX, T_NMIN, T_TMAX, T_AZ, T_FULL, T_AMIN, T_AMAX, T_SLEW = range(11)
-T_COS, T_SIN, T_DECAY_H, T_DECAY_F = range(11, 15)
-T_ROWS = 15
 
 
 @njit
@@ -89,23 +87,6 @@ def limit_force(tau, lo, hi, out, flags):
 
 
 @njit
-def _direction(TL, j, a):
-    """(cos, sin) of thruster j's force direction at angle a (fixed ones: exact)."""
-    if TL[T_AZ, j] > 0.0:
-        s, c = sincos(a)
-        return c, s
-    return TL[T_COS, j], TL[T_SIN, j]
-
-
-@njit
-def _add_force(TL, j, a, T, f):
-    c, s = _direction(TL, j, a)
-    f[0] += c * T
-    f[1] += s * T
-    f[2] += (TL[T_X, j] * s - TL[T_Y, j] * c) * T
-
-
-@njit
 def thruster_step(rpm, alpha, n_cmd, a_cmd, held, TL, dt, f):
     """Move the thrusters over one step; f (3, 3) gets the force at t_k, t_k + dt/2, t_k + dt.
 
@@ -129,19 +110,12 @@ def thruster_step(rpm, alpha, n_cmd, a_cmd, held, TL, dt, f):
             a_half = a0 + min(max(turn, -sl * (0.5 * h)), sl * (0.5 * h))
             a_full = a0 + min(max(turn, -sl * h), sl * h)
         K = TL[T_K, j]
-        _add_force(TL, j, a0, K * n0 * abs(n0), f[0])
-        _add_force(TL, j, a_half, K * n_half * abs(n_half), f[1])
-        _add_force(TL, j, a_full, K * n_full * abs(n_full), f[2])
+        add_force(TL, j, a0, K * n0 * abs(n0), f[0])
+        add_force(TL, j, a_half, K * n_half * abs(n_half), f[1])
+        add_force(TL, j, a_full, K * n_full * abs(n_full), f[2])
         n_cmd[j], a_cmd[j] = nc, ac
         rpm[j] = n_full
         alpha[j] = wrap(a_full) if TL[T_FULL, j] > 0.0 else a_full
-
-
-@njit
-def thrust_of(rpm, TL, thrust):
-    """Thrust = K n |n| per thruster (N)."""
-    for j in range(rpm.shape[0]):
-        thrust[j] = TL[T_K, j] * rpm[j] * abs(rpm[j])
 
 
 @njit
@@ -162,4 +136,4 @@ def fault_state(t, FT, zero, stuck):
 
 
 __all__ = ["derivative", "rk4_step", "rk4_batch", "limit_force", "thruster_step",
-           "thrust_of", "fault_state", "LOADS_REC", "LOADS_SIZE", "T_ROWS"]
+           "fault_state", "LOADS_REC", "LOADS_SIZE"]

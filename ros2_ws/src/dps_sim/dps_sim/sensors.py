@@ -26,9 +26,10 @@ from typing import NamedTuple
 import numpy as np
 from dps_common import faults as faults_mod
 from dps_common import stamps
-from dps_common.marine import DEFAULT_DT, wrap_angle
+from dps_common.marine import DEFAULT_DT
 from dps_common.sensing import SENSORS, SensorFigures, gauss_markov_phi
 
+from . import sensor_kernels as sk
 from .environment import normalize_seeds
 
 __all__ = ["SENSOR_STREAM", "Measurement", "SensorModel", "dropout_windows"]
@@ -82,9 +83,9 @@ class SensorModel:
         white = np.array(fig.white_std(), dtype=float)
         sigma = np.array(fig.bias_std(), dtype=float)
         pairs = [gauss_markov_phi(self.dt, T) for T in fig.bias_time()]
-        self._white = white
-        self._phi = np.array([p for p, _ in pairs])
-        self._drive = np.array([q for _, q in pairs]) * sigma
+        #: the kernel's figures: white std, bias factor phi and drive per coordinate
+        self.SP = np.concatenate([white, [p for p, _ in pairs],
+                                  np.array([q for _, q in pairs]) * sigma])
         self._rngs = [np.random.default_rng([s, SENSOR_STREAM]) for s in self.seeds]
         self.bias = np.stack([r.standard_normal(3) for r in self._rngs]) * sigma   # (B, 3)
         self._block = np.empty((B, 0, 6))
@@ -107,6 +108,29 @@ class SensorModel:
         t = stamps.step_time(k, self.dt)
         return any(a <= t < b for a, b in self.windows[sensor])
 
+    def flags(self, k):
+        """(gnss_ok, gnss_dropout, gyro_ok, gyro_dropout) of step k: sampled and not out."""
+        gnss_drop, gyro_drop = self.in_dropout("gnss", k), self.in_dropout("gyro", k)
+        return (k % self.n_gnss == 0 and not gnss_drop, gnss_drop,
+                k % self.n_gyro == 0 and not gyro_drop, gyro_drop)
+
+    def flag_arrays(self, n):
+        """Return flags() of steps 0 .. n-1 as four (n,) bool arrays (the rule, vectorised)."""
+        k = np.arange(n)
+        ns = np.rint(k * self.dt * 1e9).astype(np.int64)       # stamps.step_time
+        t = (ns // 1_000_000_000) + (ns % 1_000_000_000) * 1e-9
+        out = []
+        for sensor, period in (("gnss", self.n_gnss), ("gyro", self.n_gyro)):
+            drop = np.zeros(n, dtype=bool)
+            for a, b in self.windows[sensor]:
+                drop |= (a <= t) & (t < b)
+            out += [(k % period == 0) & ~drop, drop]
+        return tuple(out)
+
+    def normals(self, k):
+        """Return the six standard normals of step k for every vessel, (B, 6), in stream order."""
+        return self._normals(k)
+
     def measure(self, k, eta):
         """Measurements of step k (> the last one measured) from the true pose eta (B, 3).
 
@@ -115,20 +139,18 @@ class SensorModel:
         k = int(k)
         if k <= self.k:
             raise ValueError(f"sensors: step {k} after step {self.k}; steps must increase")
-        eta = np.asarray(eta, dtype=float).reshape(self.batch, 3)
-        for j in range(self.k + 1, k + 1):
+        eta = np.ascontiguousarray(np.asarray(eta, dtype=float).reshape(self.batch, 3))
+        for j in range(self.k + 1, k):
             z = self._normals(j)
-            if j > 0:
-                self.bias = self._phi * self.bias + self._drive * z[:, 3:6]
+            for b in range(self.batch):
+                if j > 0:
+                    sk.advance_bias(self.bias[b], z[b], self.SP)
         self.k = k
-        noise = self.bias + self._white * z[:, 0:3]
-        gnss_drop, gyro_drop = self.in_dropout("gnss", k), self.in_dropout("gyro", k)
-        gnss_ok = k % self.n_gnss == 0 and not gnss_drop
-        gyro_ok = k % self.n_gyro == 0 and not gyro_drop
-        position = (eta[:, 0:2] + noise[:, 0:2]) if gnss_ok else np.full((self.batch, 2),
-                                                                          np.nan)
-        heading = (wrap_angle(eta[:, 2] + noise[:, 2]) if gyro_ok
-                   else np.full(self.batch, np.nan))
-        return Measurement(k, bool(gnss_ok), bool(gnss_drop), position, bool(gyro_ok),
-                           bool(gyro_drop), np.asarray(heading, dtype=float).reshape(
-                               self.batch), self.gnss_std, self.gyro_std)
+        z = np.ascontiguousarray(self._normals(k))
+        gnss_ok, gnss_drop, gyro_ok, gyro_drop = self.flags(k)
+        out = np.empty((self.batch, 3))
+        for b in range(self.batch):
+            sk.measure(k, eta[b], z[b], self.bias[b], self.SP, gnss_ok, gyro_ok, out[b])
+        return Measurement(k, bool(gnss_ok), bool(gnss_drop), out[:, 0:2].copy(),
+                           bool(gyro_ok), bool(gyro_drop), out[:, 2].copy(), self.gnss_std,
+                           self.gyro_std)

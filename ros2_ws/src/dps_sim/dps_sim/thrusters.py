@@ -34,23 +34,12 @@ import numpy as np
 from dps_common import faults as faultlib
 from dps_common.thrusters import ThrusterLayout, load_layout
 
+from dps_common.thruster_kernels import layout_table, thrust_of
+
 from . import plant_kernels as pk
 from .plant import Plant
 
-__all__ = ["ThrusterPlant", "thruster_table", "fault_table"]
-
-
-def thruster_table(lay, dt):
-    """Return the kernels' table (T_ROWS, m) of a ThrusterLayout stepping every dt s."""
-    TL = np.zeros((pk.T_ROWS, lay.m))
-    TL[pk.T_X], TL[pk.T_Y], TL[pk.T_K] = lay.x, lay.y, lay.K
-    TL[pk.T_NMAX], TL[pk.T_NMIN], TL[pk.T_TMAX] = lay.n_max, lay.n_min, lay.T_max
-    TL[pk.T_AZ], TL[pk.T_FULL] = lay.azimuth, lay.full_turn
-    TL[pk.T_AMIN], TL[pk.T_AMAX], TL[pk.T_SLEW] = lay.alpha_min, lay.alpha_max, lay.slew
-    tunnel = np.array([t == "tunnel" for t in lay.types])
-    TL[pk.T_COS], TL[pk.T_SIN] = np.where(tunnel, 0.0, 1.0), np.where(tunnel, 1.0, 0.0)
-    TL[pk.T_DECAY_H], TL[pk.T_DECAY_F] = np.exp(-0.5 * dt / lay.T_n), np.exp(-dt / lay.T_n)
-    return TL
+__all__ = ["ThrusterPlant", "fault_table"]
 
 
 def fault_table(faults):
@@ -85,7 +74,7 @@ class ThrusterPlant(Plant):
                                                             key=lambda f: f.time_s)))
         faultlib.check_targets(self.faults, thrusters=m)
         B = self.batch
-        self.table = thruster_table(lay, self.dt)
+        self.table = layout_table(lay, self.dt)
         self.fault_rows = fault_table(self.faults)
         self.rpm = np.zeros((B, m))
         self.alpha = np.tile(lay.alpha0, (B, 1))
@@ -107,7 +96,7 @@ class ThrusterPlant(Plant):
     def _thrust(self, n):
         out = np.empty_like(n)
         for b in range(n.shape[0]):
-            pk.thrust_of(n[b], self.table, out[b])
+            thrust_of(n[b], self.table, out[b])
         return out
 
     def _apply_faults(self):
