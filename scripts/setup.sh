@@ -112,4 +112,30 @@ if [ "$(cat "$WS/install/.dps-src" 2>/dev/null)" != "$SRC_HASH" ] || [ ! -f "$WS
 else
   say "ros2_ws: up to date (sources unchanged), nothing rebuilt"
 fi
+# --- 6. the compiled kernels' cache ----------------------------------------------------------
+# dps_loop.warm compiles every kernel into numba's cache (NUMBA_CACHE_DIR from env.sh, keyed
+# by the kernels' sources; dps_common.jit), then checks that the colcon install the nodes
+# import loads the same entries as the source tree the tests import (a few seconds); a
+# marker per tree and hash says it is done.
+warm() {  # warm LABEL: compile the kernels of the source tree (src) or the install
+  # shellcheck disable=SC1091
+  . "$REPO/scripts/env.sh"
+  if [ "$1" = src ]; then
+    PYTHONPATH="$(find "$WS/src" -mindepth 2 -maxdepth 2 -name setup.py -printf '%h:')$PYTHONPATH"
+    export PYTHONPATH
+  fi
+  python -m dps_loop.warm
+}
+CACHE_DIR=$(warm_dir() { . "$REPO/scripts/env.sh" && python -c 'from dps_common import jit; print(jit.cache_dir())'; }; warm_dir 2>/dev/null) || CACHE_DIR=""
+for tree in src install; do
+  if [ -n "$CACHE_DIR" ] && [ -f "$CACHE_DIR/.warm-$tree" ]; then
+    say "compiled kernels ($tree): cached, nothing compiled"
+    continue
+  fi
+  announce "compiling the kernels for the $tree tree into the cache (src: about 3 minutes the first time)"
+  t0=$(date +%s)
+  ( run_step "warm-$tree" warm "$tree" )
+  echo "setup: kernels compiled for the $tree tree in $(( $(date +%s) - t0 )) s ($(tail -n 1 "$LOGDIR/warm-$tree.log"))"
+  [ -n "$CACHE_DIR" ] && mkdir -p "$CACHE_DIR" && touch "$CACHE_DIR/.warm-$tree"
+done
 say "ready. Source scripts/env.sh to use the suite."

@@ -36,7 +36,7 @@ def _trig():
     x = np.concatenate([(rng.random(400) - 0.5) * 10.0 ** rng.integers(-3, 7, 400),
                         np.arange(-8, 9) * (np.pi / 4), [0.0, -0.0, 1e-300, 5e6]])
     s, c = np.empty_like(x), np.empty_like(x)
-    sincos_into(x, x.size, s, c)
+    sincos_into(x, x.size, s, c, np.empty_like(x))
     return {"trig/sin": s, "trig/cos": c, "trig/wrap": np.array([wrap(float(v)) for v in x])}
 
 

@@ -53,16 +53,30 @@ C6, C7, C8, C9 = (1.0 / 479001600.0, -1.0 / 87178291200.0, 1.0 / 20922789888000.
 
 
 @njit
-def _poly(x):
-    """(sin q, cos q, quadrant) of x = quadrant * pi/2 + r, |r| <= pi/4 (|x| <= REDUCE_LIMIT)."""
+def _reduce(x):
+    """(quadrant count n as a float, r) with x = n pi/2 + r, |r| <= pi/4 (|x| <= REDUCE_LIMIT)."""
     n = (x * TWO_OVER_PI + _ROUND) - _ROUND
-    r = ((x - n * PIO2_1) - n * PIO2_2) - n * PIO2_3
+    return n, ((x - n * PIO2_1) - n * PIO2_2) - n * PIO2_3
+
+
+@njit
+def _poly(r):
+    """(sin r, cos r) for |r| <= pi/4: the Taylor polynomials to degree 17 and 18."""
     z = r * r
     s = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * (S6 + z * (
         S7 + z * S8)))))))
     c = 1.0 - (0.5 * z - z * z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * (C6 + z * (
         C7 + z * (C8 + z * C9))))))))
-    return s, c, int(n) & 3
+    return s, c
+
+
+@njit
+def _quadrant(n, s, c):
+    """(sin x, cos x) from sin r, cos r and the quadrant of x = n pi/2 + r."""
+    q = int(n) & 3
+    sv = c if (q & 1) else s
+    cv = s if (q & 1) else c
+    return (-sv if (q & 2) else sv), (-cv if ((q + 1) & 2) else cv)
 
 
 @njit
@@ -70,33 +84,31 @@ def sincos(x):
     """(sin x, cos x) of x (rad); see the module docstring."""
     if not abs(x) <= REDUCE_LIMIT:
         return math.sin(x), math.cos(x)
-    s, c, q = _poly(x)
-    if q == 0:
-        return s, c
-    if q == 1:
-        return c, -s
-    if q == 2:
-        return -s, -c
-    return -c, s
+    n, r = _reduce(x)
+    s, c = _poly(r)
+    return _quadrant(n, s, c)
 
 
 @njit
-def sincos_into(x, n, sin_out, cos_out):
-    """sin_out[i], cos_out[i] = sincos(x[i]) for i < n (an elementwise loop that vectorises)."""
-    big = 0.0
+def sincos_into(x, n, sin_out, cos_out, tmp):
+    """sin_out[i], cos_out[i] = sincos(x[i]) for i < n; tmp (n,) scratch.
+
+    Three elementwise loops (reduce, polynomials, quadrant) that vectorise; the scalar
+    sincos, element by element, where any argument is beyond REDUCE_LIMIT (or NaN).
+    """
+    far = 0
     for i in range(n):
-        big = max(big, abs(x[i]))
-    if not big <= REDUCE_LIMIT:                    # rare: far arguments (or NaN)
+        xi = x[i]
+        tmp[i], sin_out[i] = _reduce(xi)
+        far += 0 if abs(xi) <= REDUCE_LIMIT else 1
+    if far:
         for i in range(n):
-            sin_out[i], cos_out[i] = math.sin(x[i]), math.cos(x[i])
+            sin_out[i], cos_out[i] = sincos(x[i])
         return
     for i in range(n):
-        s, c, q = _poly(x[i])
-        odd = (q & 1) == 1
-        sv = c if odd else s
-        cv = s if odd else c
-        sin_out[i] = -sv if (q & 2) == 2 else sv
-        cos_out[i] = -cv if ((q + 1) & 2) == 2 else cv
+        sin_out[i], cos_out[i] = _poly(sin_out[i])
+    for i in range(n):
+        sin_out[i], cos_out[i] = _quadrant(tmp[i], sin_out[i], cos_out[i])
 
 
 @njit

@@ -47,6 +47,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from dps_common.jit import kernel_array
 from dps_common.marine import DOFS
 from dps_common.schema import setting
 from dps_common.thruster_kernels import layout_table
@@ -153,12 +154,11 @@ class _ActiveSet(_Backend):
 
     def solve(self, p):
         n = len(p.g)
-        H, g = np.ascontiguousarray(p.H, dtype=float), np.ascontiguousarray(p.g, dtype=float)
+        H, g = kernel_array(p.H), kernel_array(p.g)
         x = np.zeros(n)
         if p.A is None or not len(p.A):
             if np.all(np.isfinite(p.lo)) and np.all(np.isfinite(p.hi)):
-                code = qk.box_qp(H, g, np.ascontiguousarray(p.lo, dtype=float),
-                                 np.ascontiguousarray(p.hi, dtype=float), n, x,
+                code = qk.box_qp(H, g, kernel_array(p.lo), kernel_array(p.hi), n, x,
                                  np.zeros((n + 3, n + 1)), np.zeros(n, dtype=np.int64))
                 return (x, "solved") if code == qk.SOLVED else (None, "active_set: limit")
         rows = [np.zeros((0, n))] if p.A is None else [np.asarray(p.A, dtype=float)]
@@ -167,7 +167,7 @@ class _ActiveSet(_Backend):
         fin_hi, fin_lo = np.isfinite(p.hi), np.isfinite(p.lo)
         rows += [eye[fin_hi], -eye[fin_lo]]
         rhs += [p.hi[fin_hi], -p.lo[fin_lo]]
-        C, d = np.ascontiguousarray(np.vstack(rows)), np.concatenate(rhs)
+        C, d = kernel_array(np.vstack(rows)), kernel_array(np.concatenate(rhs))
         m = len(d)
         x = np.where(fin_lo, np.maximum(p.lo, 0.0), 0.0)
         x = np.where(fin_hi, np.minimum(x, p.hi), x)
@@ -376,10 +376,10 @@ class Allocator:
         """Allocate demand tau (3,) given the thrusters' measured thrust, angle, availability."""
         lay = self.layout
         m = lay.m
-        tau = np.asarray(tau, dtype=float).reshape(3)
-        thrust = np.ascontiguousarray(np.asarray(thrust, dtype=float).reshape(m))
-        angle = np.ascontiguousarray(np.asarray(angle, dtype=float).reshape(m))
-        available = np.ascontiguousarray(np.asarray(available, dtype=bool).reshape(m))
+        tau = kernel_array(np.asarray(tau, dtype=float).reshape(3))
+        thrust = kernel_array(np.asarray(thrust, dtype=float).reshape(m))
+        angle = kernel_array(np.asarray(angle, dtype=float).reshape(m))
+        available = kernel_array(np.asarray(available, dtype=bool).reshape(m), bool)
         for label, a in (("tau", tau), ("thrust", thrust), ("angle", angle)):
             if not np.all(np.isfinite(a)):
                 raise ValueError(f"allocator: {label} is not finite: {a.tolist()}")
@@ -414,7 +414,7 @@ class Allocator:
             p = QPProblem(H[:nv, :nv].copy(), g[:nv].copy(), lo[:nv].copy(), hi[:nv].copy(),
                           A[:rows, :nv].copy(), b[:rows].copy())
             x, status = self._solve(p, Bn[:, :nv], np.array(tau_r) / self.scale)
-            ak.turn_azimuths(np.ascontiguousarray(x), nv, nf, var, self.table, self.dt, ts)
+            ak.turn_azimuths(kernel_array(x), nv, nf, var, self.table, self.dt, ts)
         n = ak.main_problem(np.array(tau_r), available, self.table, self.data,
                             self.step_fraction, ts, var, Bn, H, g, lo, hi)
         x = np.zeros(nmax)

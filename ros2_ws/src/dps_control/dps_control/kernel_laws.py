@@ -15,6 +15,7 @@ for the compiled closed loop (dps_loop), which calls the same kernels.
 """
 import numpy as np
 from dps_common import schema
+from dps_common.jit import kernel_array
 
 from dps_control import control_kernels as ck
 from dps_control import fuzzy
@@ -97,7 +98,7 @@ class KernelLaw(_Controller):
         B = self.batch
 
         def rows(a):
-            return np.ascontiguousarray(np.broadcast_to(a, (B, 3)), dtype=float)
+            return kernel_array(np.broadcast_to(np.asarray(a, dtype=float), (B, 3)))
         out = self._out
         ck.command_batch(self.kernel_law, self.params(), self.theta, self.n_blocked, self._integ,
                          rows(eta), rows(nu), rows(eta_d), rows(eta_d_dot), self.feedback,
@@ -114,7 +115,7 @@ class KernelLaw(_Controller):
     def _finish(self, att):
         """Finish the deferred state update with the force really applied (applied())."""
         ck.adapt_batch(self.kernel_law, self.params(), self.theta, self.n_blocked, self._integ,
-                       self._pend, np.ascontiguousarray(att, dtype=float), self._out)
+                       self._pend, kernel_array(att), self._out)
 
 
 class FuzzyController(KernelLaw):

@@ -58,6 +58,7 @@ from typing import NamedTuple
 
 import numpy as np
 from dps_common import schema
+from dps_common.jit import kernel_array
 from dps_common.marine import DEFAULT_DT, DOFS, check_spd
 from dps_common.schema import setting
 from dps_common.sensing import SensorFigures
@@ -262,7 +263,7 @@ class WaveFilterEKF:
                 raise ValueError(f"observer: step {k} after step {self.k}; steps must "
                                  f"increase")
             steps = k - self.k
-            tau = np.ascontiguousarray(np.asarray(tau_prev, dtype=float).reshape(B, 3))
+            tau = kernel_array(np.asarray(tau_prev, dtype=float).reshape(B, 3))
         y = np.full((B, 3), np.nan)
         gnss, gyro = bool(meas.gnss_valid), bool(meas.gyro_valid)
         if gnss:

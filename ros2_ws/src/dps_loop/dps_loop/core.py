@@ -14,26 +14,33 @@ same floating-point operations. Step k of the loop, and the stage that does each
    hull (the paper's loop).
 
 A recorded lockstep run of the same scenario and seed therefore equals this run bit for
-bit (tests/test_control_node.py, tests/test_pipeline.py).
+bit (tests/test_control_node.py, tests/test_pipeline.py). When every part is the suite's
+own (dps_loop.compiled.eligible) the whole loop runs as one compiled kernel over steps and
+vessels (dps_loop.loop_kernels), calling the kernels the classes and nodes call step by
+step, so both paths give the same bits (tests/test_loop_compiled.py); otherwise (e.g. a
+controller object of your own) the loop steps the objects here.
 """
 import numpy as np
 from dps_common import stamps
 from dps_common.marine import VesselConfig, observed_eta
 from dps_control.controllers import make_controller
-from dps_control.paths import ReferenceGenerator
+from dps_control.paths import ReferenceGenerator, reference_arrays
 from dps_sim.plant import Plant
 
+from dps_loop import compiled
 from dps_loop.stages import ACTUATIONS, MEASUREMENTS, make_stage
 
 __all__ = ["run_core"]
 
 
-def run_core(sc, controller="rafc", seeds=(0,), n_steps=None, controller_params=None):
+def run_core(sc, controller="rafc", seeds=(0,), n_steps=None, controller_params=None,
+             engine="auto"):
     """Run the closed loop of `sc` with `controller` for B = len(seeds) vessels (batch form).
 
     `controller` is a name of dps_control.controllers.CONTROLLERS (built on the nominal
     model with `controller_params`) or a controller object already built for batch B (e.g.
-    one deliberately broken for a negative control).
+    one deliberately broken for a negative control). `engine`: "auto" (the compiled loop
+    when eligible) or "steps" (step the objects, as the ROS nodes do).
 
     Returns a dict of arrays: t (n+1,) (step times as their stamps give them back), eta, nu
     (B, n+1, 3) for the states 0..n; for the steps 0..n-1: tau, tau_cmd (B, n, 3),
@@ -61,9 +68,29 @@ def run_core(sc, controller="rafc", seeds=(0,), n_steps=None, controller_params=
     actuate = make_stage(ACTUATIONS, sc.actuation, "actuation", sc, plant)
     if hasattr(actuate, "bind_controller"):
         actuate.bind_controller(ctrl)
+    if engine not in ("auto", "steps"):
+        raise ValueError(f"run_core: engine = {engine!r}: expected auto or steps")
+    if engine == "auto" and compiled.eligible(plant, ctrl, measure, actuate):
+        eta_d, eta_d_dot, target, index = reference_arrays(sc.path, sc.dt, n,
+                                                           raw_steps=sc.raw_steps)
+        out = compiled.run(sc, plant, ctrl, measure, actuate, (eta_d, eta_d_dot), n)
+        out.update({"t": _times(n, sc.dt), "eta_d": eta_d, "eta_d_dot": eta_d_dot,
+                    "eta_target": target, "waypoint_index": index})
+        return out
+    return _steps(sc, plant, ctrl, measure, actuate, n)
+
+
+def _times(n, dt):
+    """Return the times of the states 0 .. n as their stamps give them back (n + 1,)."""
+    return np.array([stamps.step_time(k, dt) for k in range(n + 1)])
+
+
+def _steps(sc, plant, ctrl, measure, actuate, n):
+    """Run the loop stepping the objects (see the module docstring)."""
+    B = plant.batch
     gen = ReferenceGenerator(sc.path, sc.dt, raw_steps=sc.raw_steps)
     out = {
-        "t": np.array([stamps.step_time(k, sc.dt) for k in range(n + 1)]),
+        "t": _times(n, sc.dt),
         "eta": np.empty((B, n + 1, 3)), "nu": np.empty((B, n + 1, 3)),
         "tau": np.empty((B, n, 3)), "tau_cmd": np.empty((B, n, 3)),
         "saturated": np.empty((B, n, 3), dtype=bool), "disturbance": np.empty((B, n, 3)),

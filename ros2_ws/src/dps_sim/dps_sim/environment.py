@@ -18,6 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 from dps_common import schema
+from dps_common.jit import kernel_array
 from dps_common.kmath import sincos
 from dps_common.schema import setting
 from dps_common.vessel import default_vessel
@@ -358,7 +359,7 @@ class Environment:
 
         Returns new arrays (tau, wave, wind, nu_c), each (B, 3): tau = wave + wind.
         """
-        eta = np.ascontiguousarray(np.broadcast_to(self._eta(eta), (self.batch, 3)))
+        eta = kernel_array(np.broadcast_to(self._eta(eta), (self.batch, 3)))
         out = self._out
         ek.loads_batch(float(t), eta, self.W, self.E, self.EI, self.group, self.work, out)
         wave, wind, nu_c = out[:, 0:3].copy(), out[:, 3:6].copy(), out[:, 6:9].copy()

@@ -32,10 +32,11 @@ E_SIZE = 9
 EI_N, EI_DRIFT, EI_SLOW, EI_G = range(4)
 EI_SIZE = 4
 #: rows of the scratch: arguments b, a, th; their sines and cosines; the term arrays
-WORK_ROWS = 16
+WORK_ROWS = 17
 LOADS_SIZE = 11
 #: |x| below this: the series of sinc and sinc' (the direct form loses accuracy as eps/|x|)
 SMALL = 1e-4
+_S3, _S6, _S30, _S120 = 1.0 / 3.0, 1.0 / 6.0, 1.0 / 30.0, 1.0 / 120.0   # series coefficients
 
 
 @njit
@@ -47,23 +48,32 @@ def ramp(t, ramp_s):
 
 
 @njit
-def _sincs(x, s, c, n, sinc, sincp):
+def _sincs(x, s, c, other, inv, n, sinc, sincp):
     """Sinc x = s/x and sinc' x = (c - sinc x)/x per slot, the series where |x| < SMALL.
 
-    The series 1 - x^2/6 + x^4/120, x (-1/3 + x^2/30); sincp first holds 1/x (one division
-    per slot). Both forms are computed and one kept (a select: the loops vectorise).
+    inv holds 1 / (x' o') (x' = x, or 1 where |x| < SMALL; o' the same of ``other``), so
+    1/x = o' inv: one division per slot for both arguments. The series 1 - x^2/6 + x^4/120,
+    x (-1/3 + x^2/30). Both forms are computed and one kept (a select: the loops vectorise;
+    each loop writes one row, so that it does).
     """
     for i in range(n):
-        xi = x[i]
-        sincp[i] = 1.0 / xi if xi != 0.0 else 0.0
-    for i in range(n):
-        xi = x[i]
+        xi, oi = x[i], other[i]
+        o1 = 1.0 if abs(oi) < SMALL else oi
         x2 = xi * xi
-        sinc[i] = 1.0 - x2 / 6.0 + x2 * x2 / 120.0 if abs(xi) < SMALL else s[i] * sincp[i]
+        sinc[i] = 1.0 - x2 * _S6 + x2 * x2 * _S120 if abs(xi) < SMALL else s[i] * (o1 * inv[i])
     for i in range(n):
-        xi = x[i]
-        sincp[i] = (xi * (-1.0 / 3.0 + xi * xi / 30.0) if abs(xi) < SMALL
-                    else (c[i] - sinc[i]) * sincp[i])
+        xi, oi = x[i], other[i]
+        o1 = 1.0 if abs(oi) < SMALL else oi
+        sincp[i] = (xi * (xi * xi * _S30 - _S3) if abs(xi) < SMALL
+                    else (c[i] - sinc[i]) * (o1 * inv[i]))
+
+
+@njit
+def _inverse(b, a, n, inv):
+    """Write 1 / (b' a') into inv, b' = b or 1 where |b| < SMALL (a' likewise)."""
+    for i in range(n):
+        bi, ai = b[i], a[i]
+        inv[i] = 1.0 / ((1.0 if abs(bi) < SMALL else bi) * (1.0 if abs(ai) < SMALL else ai))
 
 
 @njit
@@ -82,11 +92,12 @@ def sum4(a, n):
 
 
 @njit
-def _wave_terms(t, x, y, c, s, W, n, work):
+def _wave_terms(t, x, y, c, s, W, n, drift, work):
     """Arguments, their sines and cosines, and the per-slot load terms into work rows 0-15.
 
-    Rows: 0 b, 1 a, 2 th, 3-5 their sines, 6-8 cosines, 9 X, 10 Y, 11 N, 12 b|b|, 13 a|a|,
-    14-15 sinc'(b), sinc'(a) (then free); sinc(b), sinc(a) pass through 9-10.
+    Rows: 0 b, 1 a, 2 th, 3-5 their sines, 6-8 cosines, 9 X, 10 Y, 11 N, 12 b|b|, 13 a|a|
+    (with the drift), 14-15 sinc'(b), sinc'(a) (then free), 16 scratch; sinc(b), sinc(a)
+    pass through 9-10.
     """
     b, a, th = work[0], work[1], work[2]
     sb, sa, sth, cb, ca, cth = work[3], work[4], work[5], work[6], work[7], work[8]
@@ -96,13 +107,15 @@ def _wave_terms(t, x, y, c, s, W, n, work):
         a[i] = W[A_C, i] * c + W[A_S, i] * s
     for i in range(n):
         th[i] = (W[OMEGA, i] * t + W[PHASE, i]) - (W[K_N, i] * x + W[K_E, i] * y)
-    sincos_into(b, n, sb, cb)
-    sincos_into(a, n, sa, ca)
-    sincos_into(th, n, sth, cth)
+    tmp = work[16]
+    sincos_into(b, n, sb, cb, tmp)
+    sincos_into(a, n, sa, ca, tmp)
+    sincos_into(th, n, sth, cth, tmp)
     tx, ty, tn, bb, aa, pb, pa = work[9], work[10], work[11], work[12], work[13], work[14], \
         work[15]
-    _sincs(b, sb, cb, n, tx, pb)
-    _sincs(a, sa, ca, n, ty, pa)
+    _inverse(b, a, n, tmp)
+    _sincs(b, sb, cb, a, tmp, n, tx, pb)
+    _sincs(a, sa, ca, b, tmp, n, ty, pa)
     cx, cy, cnb, cnl = W[C_X], W[C_Y], W[C_NB], W[C_NL]
     for i in range(n):
         tn[i] = (cnb[i] * sa[i] * pb[i] + cnl[i] * sb[i] * pa[i]) * cth[i]
@@ -110,10 +123,11 @@ def _wave_terms(t, x, y, c, s, W, n, work):
         tx[i] = cx[i] * sa[i] * tx[i] * sth[i]
     for i in range(n):
         ty[i] = cy[i] * sb[i] * ty[i] * sth[i]
-    for i in range(n):
-        bb[i] = b[i] * abs(b[i])
-    for i in range(n):
-        aa[i] = a[i] * abs(a[i])
+    if drift:
+        for i in range(n):
+            bb[i] = b[i] * abs(b[i])
+        for i in range(n):
+            aa[i] = a[i] * abs(a[i])
 
 
 @njit
@@ -162,7 +176,7 @@ def loads(t, x, y, psi, W, E, EI, group, work, out):
     if n == 0:
         out[0] = out[1] = out[2] = 0.0
         return
-    _wave_terms(t, x, y, c, s, W, n, work)
+    _wave_terms(t, x, y, c, s, W, n, EI[EI_DRIFT] != 0, work)
     X, Y, N = sum4(work[9], n), sum4(work[10], n), sum4(work[11], n)
     if EI[EI_DRIFT]:
         if EI[EI_SLOW]:

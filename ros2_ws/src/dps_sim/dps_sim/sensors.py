@@ -26,6 +26,7 @@ from typing import NamedTuple
 import numpy as np
 from dps_common import faults as faults_mod
 from dps_common import stamps
+from dps_common.jit import kernel_array
 from dps_common.marine import DEFAULT_DT
 from dps_common.sensing import SENSORS, SensorFigures, gauss_markov_phi
 
@@ -139,14 +140,14 @@ class SensorModel:
         k = int(k)
         if k <= self.k:
             raise ValueError(f"sensors: step {k} after step {self.k}; steps must increase")
-        eta = np.ascontiguousarray(np.asarray(eta, dtype=float).reshape(self.batch, 3))
+        eta = kernel_array(np.asarray(eta, dtype=float).reshape(self.batch, 3))
         for j in range(self.k + 1, k):
             z = self._normals(j)
             for b in range(self.batch):
                 if j > 0:
                     sk.advance_bias(self.bias[b], z[b], self.SP)
         self.k = k
-        z = np.ascontiguousarray(self._normals(k))
+        z = kernel_array(self._normals(k))
         gnss_ok, gnss_drop, gyro_ok, gyro_drop = self.flags(k)
         out = np.empty((self.batch, 3))
         for b in range(self.batch):
