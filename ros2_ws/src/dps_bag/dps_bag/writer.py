@@ -8,30 +8,15 @@
         .close()            -> final metadata (rosbag2_bagfile_information dict)
 
 Layout: <path>/<name>_0.mcap, <name>_1.mcap, ... (<name> = the directory's base name) and
-metadata.yaml (rosbag2 Jazzy, version 9). Schemas are ros2msg with rosbag2's concatenated
-definition text, channels cdr with {'offered_qos_profiles', 'topic_type_hash'} metadata, as
-rosbag2's MCAP plugin writes them; compression is MCAP chunk compression (so metadata.yaml
-says compression_format '' and compression_mode '').
-
-Order: every file is written in log-time order and the splits do not overlap (file i's last
-log time <= file i+1's first), so streaming readers and players see a sorted stream.
-Messages pass through a reorder buffer (a heap keyed by log time) that holds each message
-until the newest log time seen (or the clock given to tick()) is `reorder_window_ns` past
-it; within the window any arrival order is repaired. Two rules keep the output sorted
-when the input is not:
-  - topic order: a message earlier than the previous message of its topic gets that
-    message's log time (a topic's messages keep their arrival order, which is the DDS
-    delivery order);
-  - late: a message earlier than the window edge (the last log time written) is written at
-    once with the edge as its log time.
-Both are counted (stats: 'late', 'late_max_ns', 'topic_order'). The buffer holds at most
-the messages of the last `reorder_window_ns` of log time (rate x window); 0 = no buffer.
-
-Splits are decided on the sorted stream: a file is closed before the first message at or
-beyond its first log time + `split_duration_ns`, or once its on-disk size (flushed chunks)
-reached `split_size_bytes`. Closing a split finishes the MCAP file (summary, footer, fsync)
-and atomically rewrites metadata.yaml describing every closed file, so a SIGKILL loses at
-most the open split and the reorder buffer.
+metadata.yaml (rosbag2 Jazzy, version 9), schemas and channels as rosbag2's MCAP plugin
+writes them, MCAP chunk compression. Every file is in log-time order and the splits do not
+overlap: a reorder buffer (a heap) holds each message until the newest log time seen (or
+the clock given to tick()) is ``reorder_window_ns`` past it; a message earlier than its
+topic's previous one gets that one's log time (stats 'topic_order'), one earlier than the
+last written gets that edge (stats 'late', 'late_max_ns'). Splits are decided on the sorted
+stream (``split_duration_ns``, ``split_size_bytes``); closing one finishes its file (fsync)
+and rewrites metadata.yaml atomically, so a SIGKILL loses at most the open split and the
+buffer. The full rules: docs/bags.md.
 """
 import heapq
 import os

@@ -5,31 +5,16 @@ the wave-filtering observer (``dps_control.observer``) weighs the measurements w
 same figures, as a DP system's observer is set up from the sensors' data sheets. Both
 read them from the same schema fields (ROS parameters ``gnss.*`` and ``gyro.*``).
 
-Error model of each measured coordinate (x and y of the DGNSS, psi of the gyrocompass):
-``measurement = truth + bias + white``, white ~ N(0, white_std^2) independent per sample,
-bias a first-order Gauss-Markov process with stationary standard deviation ``bias_std`` and
-correlation time ``bias_time_s``: ``bias_dot = -bias / T + w``, discretised exactly at the
+Error model of each measured coordinate (x and y of the DGNSS in m, psi of the gyrocompass
+in rad; earth frame NED): ``measurement = truth + bias + white``, white ~ N(0, white_std^2)
+independent per sample, bias a first-order Gauss-Markov process with stationary standard
+deviation ``bias_std`` and correlation time ``bias_time_s``, discretised exactly at the
 step dt: ``b_k = exp(-dt/T) b_k-1 + bias_std sqrt(1 - exp(-2 dt/T)) n_k``.
 
-Defaults (sources and reasoning in docs/observer.md, "Sensor figures"):
-
-- DGNSS: 0.1 m horizontal (95 %), the decimetre class of a DP vessel's DGNSS with a
-  precise correction service (e.g. Fugro SeaStar 9200-G2 with RTK corrections: 0.1 m
-  horizontal; "decimetre level" DP position solutions, D. Russell, Subsea 7/Veripos, MTS
-  DP Conference 2007). For a circular Gaussian error, r95 = 2.448 sigma, so sigma =
-  0.041 m per axis, split into white 0.02 m and a Gauss-Markov bias of 0.035 m with a
-  300 s correlation time (the split and the time are assumptions: data sheets give only
-  the 95 % figure; GNSS position errors are correlated over minutes). Rate 1 Hz (the
-  NMEA GGA rate DP position references commonly output). Code DGNSS (1-3 m typical,
-  Norwegian Coastal Administration) is an option: see docs/observer.md.
-- Gyrocompass: IMO Resolution A.424(XI) (and ISO 8728): the RMS of the heading about its
-  settle point below 0.25 deg x sec(latitude), here at sec = 1 as the Gauss-Markov bias
-  (0.25 deg, 1200 s: the standard measures it from readings 20 min apart); the
-  transmission error including resolution below +-0.2 deg (ISO 8728 5.1) as white noise
-  of 0.1 deg (the bound as 2 sigma); the settle point error itself (up to 0.75 deg x sec
-  latitude) is taken as removed by the alignment correction at installation. Rate 10 Hz
-  (the minimum digital output rate of 10 readings/s of IMO A.821(19) for high-speed
-  craft gyrocompasses).
+Defaults: DGNSS 1 Hz, white 0.02 m, bias 0.035 m over 300 s (the decimetre class, 0.1 m
+horizontal at 95 %, of a DP DGNSS with a precise correction service); gyrocompass 10 Hz,
+white 0.1 deg, bias 0.25 deg over 1200 s (IMO A.424(XI), ISO 8728). Sources and reasoning:
+docs/observer.md, "Sensors".
 """
 from __future__ import annotations
 

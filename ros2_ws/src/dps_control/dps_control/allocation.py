@@ -1,45 +1,22 @@
 """Thrust allocation: the generalized force tau -> one command per thruster (pure: numpy).
 
-The problem solved every step (one vessel; m thrusters of a dps_common.thrusters layout):
+``Allocator`` solves, every step, for the m thrusters of a dps_common.thrusters layout
+(body FSD frame; tau in N, N, N*m, thrusts T in N)::
 
     minimise   sum_i (T_i / T_max,i)^2  +  w sum_j p_j (e_j / S_j)^2
     over T     with  e = tau - tau_fixed - B(alpha) T          (the force error: the slack)
     subject to T_lo,i <= T_i <= T_hi,i
 
-- the first sum is a quadratic proxy of the power: a fixed-pitch propeller's power is
-  P_i = P_max,i (|T_i| / T_max,i)^(3/2) (P ~ n^3, T ~ n^2), and the proxy replaces the
-  exponent 3/2 by 2 (convex, smooth; both grow with each thruster's share of its own
-  capacity, so load is spread by capacity);
-- the second is the force error e (the slack of the equality B T = tau, eliminated: the
-  problem keeps only the m thrusts as variables and box bounds), in units of the layout's
-  per-DOF capacity S_j, weighted by ``error_weight`` w and the DOF ``priority`` p_j
-  (default (1, 1, 100): heading first, see below);
-- T_lo, T_hi: the thrust limits (-T_max .. T_max; azimuths 0 .. T_max), cut by the rate
-  limit ``|T_k - T_k-1| <= rate_factor T_max dt / (2 T_n)`` per step (T_k-1: the previous
-  command; the propeller dynamics n_dot = (n_cmd - n)/T_n rise from rest to full thrust
-  with a largest slope T_max / (2 T_n), so this is the fastest the thruster follows);
-- unavailable thrusters (thrusters/state available = false: failed to zero, or stuck) are
-  no variables; the force they still give (a stuck thrust) is tau_fixed, taken from their
-  measured thrust and angle, so the others allocate tau - tau_fixed;
-- azimuths: each step first picks a direction (a QP over the force components (F_x, F_y)
-  of every azimuth within its angle range, a convex polygon), then turns towards it by at
-  most slew * dt (within its limits; full-turn azimuths the short way) and allocates along
-  that angle like a fixed thruster, with thrust 0 .. T_max.
-
-Priority: when tau is outside the attainable set the error is spread by the weights; yaw
-weighs 100 times surge and sway, so the position yields first and the heading is kept (DP
-practice: losing heading turns the beam to the weather; for this hull the sway current load
-per m/s is D22 / D11 = 5.4 times the surge one). Surge and sway yield together (equal weights).
-With the default weights the error left on an attainable demand is about 1e-4 of the
-capacity (the proxy's gradient against w), so "attained" is judged with a tolerance.
-
-Solvers (``solver``): quadprog (Goldfarb-Idnani dual active set, dense), daqp (dual active
-set), osqp (ADMM, sparse), proxsuite (proximal augmented Lagrangian), and ``pinv``, the
-closed-form baseline: the minimum-norm pseudo-inverse T = B^+ tau clipped to the limits.
-bench/bench_alloc.py compares them: quadprog and daqp are both exact and within about 10 %
-of each other (daqp 0.89x to 1.02x of quadprog's time in the runs docs/thrusters.md
-quotes); quadprog is the default, with which every case-3 result in the docs was computed.
-Both are pinned; the others are optional imports.
+a quadratic proxy of the power plus the force error in units of the layout's per-DOF
+capacity S_j, weighted by ``error_weight`` w and the DOF ``priority`` p (default (1, 1, 100):
+the position yields first, the heading is kept); the bounds are the thrust limits cut by a
+rate limit ``rate_factor T_max dt / (2 T_n)`` per step. Unavailable thrusters are no
+variables; a stuck one's thrust is tau_fixed. Azimuths first pick a direction (a QP over
+their force components inside the polygon of their angle range), turn towards it at most
+slew * dt, then allocate along that angle. Solvers (``solver``): quadprog (the default),
+daqp (both exact and pinned), osqp and proxsuite (optional imports), and ``pinv``, the
+clipped pseudo-inverse baseline. The problem's reasoning and the solver measurements
+(bench/bench_alloc.py): docs/thrusters.md.
 """
 from __future__ import annotations
 

@@ -7,19 +7,13 @@ the allocated force and the part not attained) and then `thrusters/command`
 (dps_msgs/ThrusterCommand: rpm and angle per thruster), both stamped like state k.
 
 Step k is answered once both the tau and the thrusters/state of step k are there, strictly
-in step order, so the commands do not depend on message arrival order: a lockstep run is
-deterministic and equals the in-memory loop (dps_loop.scenario, actuation "thrusters").
-Availability is learnt the way a real allocator learns it, from thrusters/state: a failed
-thruster is left out, the thrust it still gives (stuck) is counted. A repeat of the last
-answered step (a resent tau or thrusters/state), and a second copy of a thrusters/state the
-node is still waiting to answer (the plant resends a state whose answer it did not get), are
-answered with the last answer again. A tau holding NaN/Inf is rejected (logged, counted)
-and zero is allocated for that step. A thrusters/state whose thruster count differs from
-the layout, or whose stamp disagrees with `dt`, stops the node with a one-line error.
-
-Parameters: `dt`, `thrusters_file` ('' = the Northern Clipper), the allocation
-(dps_control.allocation.AllocatorConfig: `solver`, `error_weight`, `priority`,
-`rate_factor`; read-only) and `body_frame`.
+in step order (a lockstep run is deterministic and equals the in-memory loop's actuation
+"thrusters"); a repeat is answered with the last answer again; availability is learnt from
+thrusters/state. A tau holding NaN/Inf is rejected and zero allocated; a thrusters/state
+of the wrong size or stamp stops the node with one line. Parameters: `dt`,
+`thrusters_file` ('' = the vessel file's layout), the allocation (AllocatorConfig:
+`solver`, `error_weight`, `priority`, `rate_factor`; read-only) and `body_frame`. Manual:
+docs/nodes.md.
 """
 from dataclasses import dataclass
 

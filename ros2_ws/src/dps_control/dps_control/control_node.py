@@ -4,27 +4,18 @@ Subscribes `state` (dps_msgs/VesselState) and `reference` (dps_msgs/Reference); 
 `tau` (dps_msgs/ControlForce answering the state's step), `tau_wrench`
 (geometry_msgs/WrenchStamped mirror, body frame) and `controller/status`.
 
-State k is answered with the reference of the same step k (Reference.step), whichever of the
-two arrives first, and states are processed strictly in step order, so the commands do not
-depend on message arrival order. Every step is computed exactly once; a repeat of the last
-answered state (plant_node resends a state whose answer it did not get) is answered with the
-same command again. A state holding NaN/Inf is rejected and logged: the last valid command
-is held for at most `hold_time_s` (simulated time), then zero is commanded; the adaptive
-laws do not run on it. A state whose stamp disagrees with this node's `dt` stops the node
-with a one-line error naming both.
-
-With `actuation:=thrusters` (a thrust allocation between this node and the plant) the
-node also subscribes `thrusters/allocation` (dps_msgs/ThrustAllocation) and its
-anti-windup uses the force really attained (tau_allocated) instead of the box limits: the
-law's state update of step k (adaptation, integrators) waits for the allocation of step k
-(dps_control.controllers use_applied_force), and state k + 1 is answered once that
-allocation is there, so the run stays deterministic.
+State k is answered with the reference of the same step k, whichever arrives first, strictly
+in step order and exactly once; a repeat of the last answered state gets the same command
+again. A state holding NaN/Inf is rejected: the last valid command is held for at most
+`hold_time_s`, then zero. A state whose stamp disagrees with `dt` stops the node with one
+line. With `actuation:=thrusters` the node also subscribes `thrusters/allocation` and the
+anti-windup uses the force really attained; state k + 1 is answered once the allocation of
+step k is there, so the run stays deterministic.
 
 Parameters: `controller`, `dt`, `actuation`, the nominal vessel (`M`, `D`, `tau_max`,
-`tau_min`), the law's gains (its class's gains_class; live:
-`ros2 param set /rafc_node kappa 0.5` applies from the next step, a bad value is refused
-with its reason) and `hold_time_s`
-(live), `body_frame`. Everything else is read-only.
+`tau_min`), the law's gains (its class's gains_class; live: `ros2 param set /rafc_node
+kappa 0.5` applies from the next step, a bad value is refused with its reason),
+`hold_time_s` and `wrench_every` (live), `body_frame`. Manual: docs/nodes.md.
 """
 
 from dataclasses import dataclass, make_dataclass

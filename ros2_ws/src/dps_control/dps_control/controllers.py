@@ -1,34 +1,23 @@
 """Dynamic-positioning controllers: fuzzy, MCF, AFC, RAFC and PID (spec section 4).
 
 Pure core: numpy only (no rclpy, no dps_sim). One controller object drives a batch of B
-vessels; every ``update`` takes the state and reference of step k and returns the force of
-step k (body frame, N and N*m), saturated per DOF.
+vessels; every ``update(eta, nu, eta_d, eta_d_dot)`` takes the state (eta NED m, m, rad; nu
+body m/s, m/s, rad/s) and reference of step k and returns the force of step k (body frame,
+N and N*m), saturated per DOF. Per DOF, with m, d the diagonals of the nominal M, D:
+``e = J(psi)^T (eta - eta_d)`` (heading wrapped), ``e_dot = nu - J(psi)^T eta_d_dot``,
+``Kp = m wn^2``, ``Kd = 2 zeta wn m - d``, ``U = tau_max``, ``s = e_dot + lambda e`` with
+``lambda = Kp / Kd``; around the origin the initial fuzzy system is the PD law -Kd s.
 
-Common definitions (spec section 4), per DOF i = surge, sway, yaw with m_i, d_i the diagonals
-of the nominal M, D::
-
-    e      = J(psi)^T (eta - eta_d)          heading error wrapped to (-pi, pi]
-    e_dot  = nu - J(psi)^T eta_d_dot          measured velocity, no differentiation
-    Kp     = m wn^2,  Kd = 2 zeta wn m - d
-    U      = tau_max, E = U / Kp, Edot = U / Kd, lambda = Edot / E = Kp / Kd
-    e_n    = e / E,   edot_n = e_dot / Edot   (clipped to [-1, 1] by the MFs)
-    s      = e_dot + lambda e                 filtered tracking error
-
-Around the origin the initial fuzzy system is exactly the PD law
-``theta(0)^T xi = -U (e_n + edot_n) = -(Kp e + Kd e_dot) = -Kd s``; outside it saturates at U.
-
-Controllers (see docs/departures.md for where this departs from the paper):
-
-- ``fuzzy``: fixed consequents theta(0) = -U o (saturating fuzzy PD, ref. [39]).
-- ``mcf``: multi-cascade fuzzy (the project's reading of ref. [34]): three 5-MF SISO stages
-  per DOF, position -> velocity command, velocity error -> force, and a fuzzy integral stage
-  with conditional integration.
+- ``fuzzy``: fixed consequents theta(0) = -U o (saturating fuzzy PD, ref. [39]);
+- ``mcf``: multi-cascade fuzzy (the project's reading of ref. [34]);
 - ``afc``: Wang's direct adaptive fuzzy control, ``theta <- Proj(theta - Ts gamma s xi)``
-  with anti-windup and optional leakage toward theta(0).
-- ``rafc``: AFC plus the H-infinity robust term ``delta_RC = k_RC s``,
-  ``k_RC = kappa (g^2 + 1) / (2 g^2) U / Edot``.
-- ``pid``: Fossen's nonlinear MIMO PID,
-  ``tau = -Kp J^T (eta - eta_d) - Ki J^T int(eta - eta_d) - Kd (nu - J^T eta_d_dot)``.
+  with anti-windup and optional leakage toward theta(0);
+- ``rafc``: AFC plus the H-infinity robust term ``delta_RC = k_RC s``;
+- ``pid``: Fossen's nonlinear MIMO PID.
+
+``make_controller(name, ...)`` builds a registered law (dps_control.laws) or a
+``module:Class``; each class has its gains dataclass ``gains_class``. The definitions in
+full: docs/architecture.md; where they depart from the paper: docs/departures.md.
 """
 from __future__ import annotations
 

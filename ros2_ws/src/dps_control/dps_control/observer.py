@@ -7,48 +7,16 @@ extended Kalman filter. Frames: eta earth NED (x m, y m, psi rad), nu body FSD (
 r rad/s), tau body (N, N, N*m). State (18):
 
     x = [xi1 (3), xi2 (3), eta (3), b (3), nu (3), beta (3)]
-
-    xi1_dot = xi2                                 second-order wave model per DOF,
-    xi2_dot = -w0^2 xi1 - 2 lambda w0 xi2 + Kw w  eta_w = xi2 (first-order wave motion)
-    eta_dot = J(psi) nu                           low-frequency (LF) motion
-    b_dot   = -b / Tb + wb                        slowly varying environment load, earth
-    M nu_dot = tau - D nu + J(psi)^T b + wf       LF dynamics with the nominal M, D
-    beta_dot = -beta / Tbeta + wbeta              sensor biases (x, y DGNSS; psi gyro)
-
+    xi1_dot = xi2,  xi2_dot = -w0^2 xi1 - 2 lambda w0 xi2 + Kw w   (wave motion eta_w = xi2)
+    eta_dot = J(psi) nu,  M nu_dot = tau - D nu + J(psi)^T b + wf   (low-frequency motion)
+    b_dot = -b / Tb + wb,  beta_dot = -beta / Tbeta + wbeta   (earth-frame load, sensor bias)
     y = eta + xi2 + beta + v                      DGNSS x, y; gyrocompass psi
 
-Outputs: the LF estimate (eta_hat, nu_hat) the controllers get (``state_estimate``), the
-wave-frequency motion eta_w, its velocity in the body frame nu_w = J(psi)^T xi2_dot, the
-bias b (earth frame, N, N, N*m) and standard deviations from the covariance.
-
-Step k (``update(k, meas, tau_prev)``): predict from step k-1 to k with the thrust
-tau_prev applied over that step (mean by local linearisation, x + Psi f(x, tau) with
-Psi = int_0^dt expm(F s) ds: exact for the linear part, which is all of the model but
-J(psi); covariance P = Phi P Phi^T + Qd with Phi = expm(F dt) and Qd = (Phi Qc Phi^T +
-Qc) dt / 2; Phi and Psi from the 4th-order series of the Jacobian F at the previous
-estimate, whose eigenvalues times dt are below 0.1), then correct with each
-measured coordinate in turn (scalar updates, heading innovation wrapped to (-pi, pi]).
-A coordinate without a measurement (lower rate, dropout) is not corrected: the filter
-dead-reckons on its model and its covariance grows, which predicts the drift.
-
-Why an EKF rather than the passive observer of Fossen and Strand (1999): the passive
-observer's fixed gains and its stability proof assume a measurement at every step; the
-sensors here come at different rates and drop out, which a Kalman filter handles by
-predicting without correcting, and its covariance predicts the drift during a dropout (a
-claim tests/test_observer.py checks). The gains follow from the sensor figures and the sea
-state instead of being tuned by hand. Heading is measured, so the only nonlinearity, J(psi),
-is linearised about an accurate estimate.
-
-Tuning (ObserverConfig, derivation in docs/observer.md): w0 = the peak frequency wp and
-lambda = 0.1 of Table 2's second-order wave model; Kw = sigma_w sqrt(4 lambda w0) so the
-model's wave motion has the std sigma_w of the vessel's wave-frequency motion in that sea
-(dps_sim.seastate.wave_motion_std); Tb = 1000 s (Fossen and Strand 1999); the initial
-std of the bias estimate from the vessel's damping times a 2 m/s current, its drive so
-that the drive alone moves it by a tenth of that range over Tb (a slowly varying load: a
-faster drive lets measurement noise into the bias and from there into the thrust, see
-docs/observer.md for the measured trade-off); the unmodelled force noise 0.002 tau_max
-sqrt(s) (the nominal model is the plant's in case 1); measurement noise and sensor-bias
-states from the sensor figures.
+``update(k, meas, tau_prev)`` predicts from step k-1 to k and corrects with each measured
+coordinate (scalar updates); without a measurement it dead-reckons on the model. Outputs:
+the LF estimate (eta_hat, nu_hat), eta_w, nu_w, the bias b and standard deviations.
+Tuning (``ObserverConfig``: w0, lambda, Kw from the sea state, Tb, the noise levels) and
+why an EKF rather than the passive observer: docs/observer.md.
 """
 from __future__ import annotations
 

@@ -6,19 +6,14 @@ measurement's stamp): the low-frequency estimate (eta_hat, nu_hat) of
 dps_control.observer.WaveFilterEKF, with tau the thrust feedback it predicted with; and
 `state_estimate/bias` (geometry_msgs/WrenchStamped, same stamp, frame `earth_frame`): the
 estimated slowly varying environmental load b, earth frame (force x, y in N, torque z in
-N m: the current, the mean wind and the drift the model does not carry). Any
-controller runs on it by remapping: ``rafc_node --ros-args -r state:=state_estimate``.
+N m). Any controller runs on it by remapping: ``rafc_node --ros-args -r state:=state_estimate``.
 
 Lockstep: measurement k is answered with state_estimate k exactly once, in step order; a
-repeat of the last measurement answered (the plant resent its state) is answered with the
-same estimate again. Steps without a fix or heading (lower sensor rates, dropouts) are
-predicted on the model, so the observer never waits for a measurement. A measurement whose
-stamp disagrees with `dt`, or one that skips back, is an error (one line).
-
-Parameters: `dt`, `observer.*` (dps_control.observer.ObserverConfig), `gnss.*` and
-`gyro.*` (dps_common.sensing.SensorFigures: the same figures the sensors are simulated
-with, as a DP system's observer is set up from the sensors' data sheets), the nominal
-vessel `M`, `D` (dps_common.marine.VesselConfig), `earth_frame`.
+repeat is answered with the same estimate again; steps without a fix are predicted on the
+model, so the observer never waits. A measurement whose stamp disagrees with `dt`, or one
+that skips back, is an error (one line). Parameters: `dt`, `observer.*` (ObserverConfig),
+`gnss.*` and `gyro.*` (dps_common.sensing.SensorFigures: the figures the sensors are
+simulated with), the nominal vessel `M`, `D`, `earth_frame`. Manual: docs/nodes.md.
 """
 from dataclasses import dataclass
 

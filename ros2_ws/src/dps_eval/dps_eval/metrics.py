@@ -4,54 +4,18 @@ Pure core: numpy (and scipy's Student-t quantile), no rclpy. Everything works on
 arrays so the same code scores the in-memory closed loop (``dps_loop.core.run_core``) and a
 replayed bag (``score.py``).
 
-Definitions (authoritative text: ../shared/design/rafc-spec.md section 6, beside the
-checkout). For every waypoint step k >= 1 and every earth axis a in {x, y} with
-``|r_k,a - r_k-1,a| >= min_step_m``, over the window ``W_k = [t_k, t_k+1)``:
-
-- ``y0`` is eta at the first sample of W_k (the sample at t_k);
-- ``yss`` is the mean of eta over the last ``settle_window_s`` (60 s) of W_k;
-- response time: time of the last sample of W_k with ``|eta - yss| > settle_frac |yss - y0|``,
-  minus t_k (0 when no sample is outside the band);
-- overshoot (``overshoot_m``, the textbook definition): ``max(0, max_W_k sign(step) (eta -
-  yss))``, against the value the response settles to;
-- overshoot against the raw waypoint (``overshoot_waypoint_m``): ``max(0, max_W_k sign(step)
-  (eta - r_k))``. A controller that settles off the waypoint in the step's direction (no
-  integral action, in a current) is charged its steady offset here on every such step;
-- signed settled offset (``settled_offset_m``): ``sign(step) (yss - r_k)`` (> 0: beyond the
-  waypoint in the step's direction);
-- fluctuation: half the peak-to-peak of eta over ``[t_k + fluct_start_s, t_k+1)``;
-- steady-state error: ``|yss - r_k|``.
-
-Disturbance attenuation (``disturbance_gain``, spec section 4), from the load the plant
-really applied, ``d = tau_wave + tau_wind + D_true nu_c`` (body frame, N, N, N*m; the plant
-obeys ``M nu_dot + D nu = tau + d``): the empirical L2 gain per DOF i,
-``sqrt(sum e_i^2 / sum d_i^2)``, over the samples of the settled windows
-``[t_k + fluct_start_s, end of W_k)`` of every row k with a scored step-axis pair (union over
-rows), where ``e = J(psi)^T (eta - r_k)`` is the body-frame error against the raw waypoint
-(heading error wrapped to (-pi, pi]). Units m/N (surge, sway) and rad/(N*m) (yaw). Samples
-whose d is unknown (NaN rows, e.g. the last state of a run) are left out.
-
-Choices where the spec is silent (kept deliberately simple, and reported per step):
-
-- Path times are on the same clock as ``t``. Row k of the path is active from ``time_s[k]``
-  until ``time_s[k+1]``; the last row until ``end_time`` (or ``t[-1]`` when not given). Rows
-  at or after ``end_time`` are not scored.
-- A window is scored only if it holds at least ``settle_window_s`` of data (sample count times
-  dt). This covers windows truncated by the end of the data (they are scored on the samples
-  that exist) as well as windows that are shorter than 60 s by design. Windows that begin
-  before the first sample are not scored either (no y0). Unscored step-axis pairs are listed
-  under ``"skipped"`` with a reason; they never enter the aggregates.
-- If the fluctuation interval holds no sample (window shorter than ``fluct_start_s``), the
-  step's ``fluctuation_m`` is None and the step is left out of the fluctuation aggregate only.
-- Aggregates are ``{"mean", "max", "n"}`` over scored step-axis pairs (``settled_offset_m``,
-  which is signed, also has ``"min"``); with n = 0 the mean and max are None (JSON null)
-  rather than NaN.
-- ``dt`` is the median sample spacing; it is used for the coverage test and as a time
-  tolerance (1e-6 dt) when comparing sample times with waypoint times. The sampling is
-  assumed uniform but small jitter does no harm.
-- Yaw: heading error ``wrap(psi - psi_k)`` against the raw waypoint heading active at each
-  sample, wrapped to (-pi, pi], over the samples with ``t >= t[0] + yaw_skip_s`` (and after
-  the first path row). Saturation fractions use every sample. Neither is cut at end_time.
+``compute_metrics(t, eta, path, ...)``: per waypoint step k and earth axis with
+``|r_k - r_k-1| >= min_step_m``, over ``W_k = [t_k, t_k+1)`` with ``yss`` the mean of the
+last ``settle_window_s`` (60 s): the response time (last leaving of the
+``settle_frac |yss - y0|`` band), the overshoot against yss (textbook) and against the raw
+waypoint, the signed settled offset, the fluctuation (half the peak-to-peak from
+``t_k + fluct_start_s``), the steady-state error, in m and s; the yaw error RMS (deg, from
+``yaw_skip_s``); the saturation fractions; and the disturbance L2 gain per body DOF from
+the load the plant applied, ``d = tau_wave + tau_wind + D_true nu_c`` (m/N, m/N,
+rad/(N*m)). Aggregates are ``{"mean", "max", "n"}``, unscored pairs listed under
+``"skipped"`` with a reason. Also the comparison tables and the paired statistics
+(``paired_differences``) of compare, results and campaigns. Definitions and the choices
+where the spec is silent: docs/comparing.md ("How a run is scored").
 """
 from __future__ import annotations
 

@@ -5,22 +5,17 @@
 - ``failure``: ``thruster`` (0-based index of the first thruster that became unavailable,
   None if none did), ``name``, ``time_s`` (first state at which thrusters/state reported
   it unavailable), ``max_deviation_m`` (largest horizontal distance from the held position
-  at or after that time), ``max_deviation_before_m`` (the same before it, for comparison),
-  ``max_heading_error_deg`` after it, ``time_outside_m`` ({``radius_m``, ``seconds``}: time
-  after the failure the vessel spent farther than the footprint radius from the held
-  position), ``recovered`` (back within the radius at the end of the run).
-- ``thrusters``: per-run ``utilisation`` (mean |T_i| / T_max,i per thruster and its mean
-  over the thrusters), ``power_proxy`` (mean over the steps of sum_i (|T_i| /
-  T_max,i)^(3/2): a fixed-pitch propeller's power grows as n^3 ~ T^(3/2); in units of one
-  thruster at full power), ``thrust_variation_N`` (sum over steps of |T_i,k+1 - T_i,k|, per
-  thruster and in total: a wear proxy), ``max_thrust_after_failure_N`` (largest |thrust|
-  the failed thruster gave after its failure: 0 for a failure to zero).
+  at or after that time), ``max_deviation_before_m``, ``max_heading_error_deg`` after it,
+  ``time_outside_m`` ({``radius_m``, ``seconds``} beyond the footprint radius after the
+  failure), ``recovered`` (back within the radius at the end of the run),
+  ``max_thrust_after_failure_N``.
+- ``thrusters``: ``utilisation`` (mean |T_i| / T_max,i per thruster and overall),
+  ``power_proxy`` (mean of sum_i (|T_i| / T_max,i)^(3/2): one thruster at full power = 1),
+  ``thrust_variation_N`` (sum over steps of |T_i,k+1 - T_i,k|, per thruster and in total:
+  a wear proxy).
 
-Footprint radius (FOOTPRINT_RADIUS_M = 5 m): our choice, stated in the README: a DP
-watch circle of a few metres is typical for close-proximity work (supply operations
-alongside a platform); 5 m is about 6 % of the 82 m hull, and larger than the case-3
-fluctuation with every thruster working, so time outside counts only excursions the
-failure causes.
+Footprint radius FOOTPRINT_RADIUS_M = 5 m, our choice (about 6 % of the 82 m hull, a
+close-proximity watch circle); the reasoning: docs/thrusters.md, case 3.
 """
 from __future__ import annotations
 

@@ -4,41 +4,20 @@ Publishes `state` (dps_msgs/VesselState) every step, `odom` (its nav_msgs/Odomet
 frames odom_ned / base_link_fsd, every `odom_every` steps), `environment/force` and
 `/clock`; subscribes `tau` (dps_msgs/ControlForce).
 
-Modes:
-- lockstep (default): step k+1 is integrated only once the ControlForce answering step k
-  has arrived, so the run is as fast as the loop allows and deterministic. No answer within
-  `lockstep_timeout_s` (wall seconds; `startup_timeout_s` for the first one) stops the run
-  with an error.
-- realtime: wall-clock paced at `rate` x real time, zero-order hold of the latest tau; a tau
-  older than `tau_timeout_s` of simulation time is replaced by zero (warned once per episode).
-
-Start: step 0 is published once `state` has `wait_for_subscribers` matched subscriptions,
-in lockstep also once `tau` has a matched publisher, and a further `start_delay_s` has
-passed. Every subscription of the suite is volatile (a user's default-QoS node can talk to
-it), so a message sent before its reader matched can be lost: in lockstep the plant resends
-the state of the step it waits for after `resend_after_s` of wall time, and the waypoint and
-controller nodes answer a repeated state again. The resend costs time, never results.
-
-A ControlForce holding NaN/Inf is rejected, counted and logged, and the step goes on with the
-previous valid tau. One answering another step is rejected and counted (lockstep keeps
-waiting for the right one; realtime keeps the previous tau).
-
-Actuation (`actuation`): `generalized` (default, the paper's loop): the saturated tau of
-`tau` acts on the hull. `thrusters`: the plant is dps_sim.thrusters.ThrusterPlant with the
-layout of `thrusters_file` ('' = the Northern Clipper); it takes `thrusters/command`
-(dps_msgs/ThrusterCommand: rpm and angle per thruster, answering the state's step, from
-thrust_allocator) instead of `tau`, integrates the thrusters' dynamics, and publishes
-`thrusters/state` (dps_msgs/ThrusterState: thrust, rpm, angle, available at t_k) right after
-every `state`; VesselState.tau is then the step's mean thruster force. The string-array
-parameter `faults` (dps_common.faults, e.g. `faults:="['time_s=1800 thruster=4 mode=zero']"`)
-fails thrusters during the run (thrusters mode only). In realtime mode a command older
-than `tau_timeout_s` is replaced by zero rpm. Everything else (lockstep, resend, rejection
-of bad or wrong-step commands) is as for `tau`.
+Modes: lockstep (default: step k+1 is integrated only once the ControlForce answering step
+k has arrived; deterministic; no answer within `lockstep_timeout_s` stops the run) or
+realtime (paced at `rate` x real time, zero-order hold; a tau older than `tau_timeout_s` is
+replaced by zero). Step 0 waits for `wait_for_subscribers` readers of `state` (and, in
+lockstep, a publisher of `tau`); a state whose answer has not come is resent after
+`resend_after_s`. A ControlForce holding NaN/Inf, or answering another step, is rejected
+and counted. With `actuation:=thrusters` the plant is dps_sim.thrusters.ThrusterPlant (the
+layout of `thrusters_file`), takes `thrusters/command` instead of `tau`, publishes
+`thrusters/state` after every `state` and applies the `faults` parameter (dps_common.faults).
 
 Parameters: the plant (dps_sim.plant.PlantConfig: `dt`, `M`, `D`, `tau_max`, `tau_min`,
 `initial_eta`, `initial_nu`, `uncertainty`, `environment.*`; read-only), `thrusters_file`,
-`faults` and the node's own (PlantNodeSettings below; the timeouts, `rate` and
-`progress_interval_s` are live).
+`faults` and the node's own (PlantNodeSettings below; the timeouts, `rate`,
+`progress_interval_s` and `odom_every` are live). Manual: docs/nodes.md.
 """
 import math
 import time

@@ -4,23 +4,17 @@ Answers every `state` (dps_msgs/VesselState) step k, in lockstep or realtime, wi
 
 - `sensors/measurement` (dps_msgs/SensorMeasurement, step k, the state's stamp): what both
   sensors give at step k with validity and dropout flags (NaN where nothing is measured),
-  their accuracy figures and the thrust feedback (the state's tau). One message for every
-  state step, measured or not, so that the observer never waits for a measurement that will
-  not come. A repeat of the last step answered is answered again with the same message.
+  their accuracy figures and the thrust feedback (the state's tau); one message for every
+  state step, measured or not, so that the observer never waits; a repeat of the last step
+  is answered again with the same message;
 - `sensors/gnss` (geometry_msgs/PoseWithCovarianceStamped, earth frame NED) at each DGNSS
-  fix: position x, y with variance gnss_std^2; z, roll, pitch and yaw are not measured
-  (variance 1e6, orientation the identity).
-- `sensors/gyro` (sensor_msgs/Imu) at each heading: the orientation quaternion of yaw psi
-  (NED) with yaw variance gyro_std^2 and roll, pitch variance 1e6; angular velocity and
-  linear acceleration are not given (covariance[0] = -1, REP 145).
-
-A separate node rather than plant outputs: the sensors are a model of their own (figures,
-rates, random stream 3, dropouts) that only needs the published state, so the plant stays
-the paper's plant and any other plant can be measured the same way.
+  fix, `sensors/gyro` (sensor_msgs/Imu, the yaw quaternion, NED) at each heading; what is
+  not measured has variance 1e6 or covariance[0] = -1 (REP 145).
 
 Parameters: `gnss.*`, `gyro.*` (dps_common.sensing.SensorFigures), `dt`, `seed` (the
 plant's seed: stream 3 of it), `faults` (string array, dps_common.faults key=value strings;
-the sensor dropouts are used, thruster faults ignored).
+the sensor dropouts are used, thruster faults ignored). Why a node of its own, not plant
+outputs: docs/nodes.md.
 """
 from dataclasses import dataclass
 

@@ -3,28 +3,19 @@
 ``ThrusterPlant`` is the 3-DOF plant of dps_sim.plant whose force comes from the m thrusters
 of a layout (dps_common.thrusters) instead of a saturated generalized tau. Per thruster i
 its state is the propeller speed n_i (rpm), the angle alpha_i (rad; fixed for tunnel and
-main thrusters) and whether it is available; the thrust is ``T_i = K_i n_i |n_i|``.
+main thrusters) and whether it is available; the thrust is ``T_i = K_i n_i |n_i|`` (N).
 
-One ``step(n_cmd, alpha_cmd)`` holds the commands over [t_k, t_k + dt) (zero-order hold)
-and moves each thruster by the exact solution of its dynamics:
+One ``step(n_cmd, alpha_cmd)`` holds the commands over [t_k, t_k + dt) and moves each
+thruster by the exact solution of its dynamics: ``n(t_k + s) = n_cmd + (n_k - n_cmd)
+exp(-s / T_n)`` (n_cmd clipped to [n_min, n_max]), the azimuth angle towards alpha_cmd at
+the slew rate (full turns the short way). The hull's RK4 evaluates ``tau(t) = B(alpha(t))
+T(t)`` (body frame, N, N, N*m) at every stage time, so the thrust builds up inside the
+step; ``last_tau`` is the step's mean force by the RK4 weights (Simpson's rule).
 
-- propeller speed, first order: ``n_dot = (n_cmd - n) / T_n`` with n_cmd clipped to
-  [n_min, n_max] (n_min = -n_max; 0 for azimuths), i.e.
-  ``n(t_k + s) = n_cmd + (n_k - n_cmd) exp(-s / T_n)``;
-- azimuth angle: towards alpha_cmd (clipped to [alpha_min, alpha_max]) at the slew rate,
-  ``alpha(t_k + s) = alpha_k + clip(alpha_cmd - alpha_k, -slew s, slew s)`` (full-turn
-  azimuths take the short way round).
-
-The hull force ``tau(t) = B(alpha(t)) T(t)`` therefore varies within the step; the RK4
-integration of the hull evaluates it at every stage time (t_k, t_k + dt/2, t_k + dt), so
-the hull sees the thrust build up inside the step. ``last_tau`` is the step's mean force by
-the RK4 weights (Simpson's rule), the constant force with the same effect.
-
-Faults (dps_common.faults, thruster entries; 0-based indices into the layout) act from the
-step whose start time t_k lies in [time_s, until_s): ``zero``: the propeller stops at once
-(n = 0, no thrust) and the angle is frozen; ``stuck``: speed and angle stay as they were
-when the fault began. A faulted thruster is unavailable; when the fault ends it follows its
-commands again from where it is. Sensor faults are not the plant's and are ignored here.
+Faults (dps_common.faults, thruster entries; 0-based indices) act from the step whose start
+time lies in [time_s, until_s): ``zero`` stops the propeller at once and freezes the angle,
+``stuck`` keeps speed and angle; a faulted thruster is unavailable. Sensor faults are
+ignored here. Manual: docs/thrusters.md ("The plant with thrusters").
 """
 from __future__ import annotations
 

@@ -9,38 +9,15 @@
                                    [--wave-drift] [--slow-drift] [--realisations N]
                                    [--observer]
 
-(scripts/capability.sh writes docs/thrusters_capability.md with it.) Pure core: numpy,
-scipy's linear programming (HiGHS); no ROS.
-
-- Attainable set: every tau = B T with each thrust within its limits (azimuths: at their
-  best angle, their force within the disc or sector of their angle range, as the
-  allocation's polygons). Reported per DOF (largest +/- tau_j with the other two DOFs zero)
-  and as the largest scale s such that every corner of the paper's tau box
-  (+-2.268e6 N, +-2.272e6 N, +-3.674e6 N*m) times s is attainable (the box scaled to fit).
-- Holding margin against a load d: the largest lambda such that tau = -lambda d is
-  attainable (lambda >= 1: the thrusters can hold d; lambda - 1 is the reserve).
-- Worst single failure (the DP class 2 question) by the stated method: for each thruster,
-  the holding margin with that thruster unavailable against the mean environmental load at
-  the held pose of case 3 (current at full strength after its ramp plus the mean wind; the
-  first-order wave loads have zero mean). The worst is the smallest margin (ties: the lowest
-  index). ``--simulate`` checks it against the closed loop: one in-memory case-3 run per
-  failed thruster, the largest deviation after the failure.
-- ``--level1``: DP capability Level 1 in the manner of DNV-ST-0111 (dps_studies.dnv_capability)
-  written to DIR/level1.json and DIR/level1.png; the loads are wind, current and the mean
-  wave drift (``--no-wave-drift``: wind and current only).
-- ``--level3``: DP capability Level 3 (time-domain runs of the in-memory core with the
-  controller, the allocation and the thrusters; dps_studies.dnv_level3) on a Dask
-  LocalCluster of ``--workers`` processes, written to DIR/level3.json, DIR/level3.png and
-  DIR/level1_level3.png (both levels on one plot). Each finished direction is kept at once
-  in DIR/level3_directions/: an interrupted Level 3 (Ctrl-C, kill) ends with one line and
-  the same command resumes it, running only the directions not kept (same code, options
-  and layout). ``--wave-drift``: the runs simulate the mean wave drift too (off by default,
-  as in the paper's model); ``--slow-drift``: its slowly varying form (Newman's
-  approximation, whose mean is the mean drift; implies ``--wave-drift``).
-  ``--realisations N``: N wave realisations (seeds 0..N-1, one batch) per condition, held
-  when all are held (default 1: seed 0). ``--observer``: the
-  controller on the wave-filtering observer (sensors and observer, its wave model tuned to
-  each condition's sea) instead of the true state.
+(scripts/capability.sh; pure core: numpy, scipy's linear programming; no ROS.) Without a
+level: the attainable set per DOF and as the scale of the paper's tau box that fits, and
+the worst single failure for case 3 (the smallest holding margin against the mean load at
+case 3's held pose; ``--simulate`` adds one in-memory case-3 run per failed thruster), as
+markdown (docs/thrusters_capability.md). ``--level1``: DP capability Level 1
+(dps_studies.dnv_capability), DIR/level1.json and level1.png. ``--level3``: Level 3
+(dps_studies.dnv_level3, on Dask), DIR/level3.json, level3.md, level3.png,
+level1_level3.png; finished directions kept in DIR/level3_directions/ (resumable). Every
+option: docs/capability.md ("The command").
 """
 from __future__ import annotations
 

@@ -3,22 +3,16 @@
     python -m dps_studies.compare --case 1|2|3 --seeds 3 --out DIR [--core] [--raw-steps]
                                 [--controllers ...] [--steps N] [--runs DIR ...]
 
-Default: collect the metrics.json of finished ROS runs (scripts/compare.sh starts them with
-scripts/run_case.sh, one per controller and seed, all recorded) given with --runs.
---core: run the in-memory closed loop instead (dps_loop.core.run_core, batched over
-the seeds; a recorded lockstep run scores identically, tests/test_pipeline.py checks it).
---raw-steps: the paper's mode, the controllers follow the raw waypoint steps instead of
-the reference model (waypoint_node raw_steps:=true for ROS runs).
---observer on|both (core; scripts/compare.sh --observer on|both for ROS runs): the
-controllers on sensors and the wave-filtering observer ("<controller>+observer"), with
-"both" also on the true state, and DIR/table.json "observer": thrust variation and
-estimation errors, paired per seed against the same controller on the true state.
-Writes DIR/table.md, DIR/table.json (means, spreads, rankings and the paired statistics
-under "paired"), DIR/overlay.png (seed 0 of each controller), DIR/gains.png (disturbance
-L2 gains) and DIR/paired.png (paired differences of the paper's metrics).
-Case 3 (single-failure station keeping with thrusters): table.md/table.json hold the
-failure and thruster metrics per controller (CASE3_KEYS) and their paired statistics
-(dps_eval.metrics.paired_differences), and overlay.png.
+Default: collect the metrics.json of finished ROS runs given with --runs (scripts/compare.sh
+starts them with scripts/run_case.sh, one per controller and seed). --core: run the
+in-memory closed loop instead (dps_loop.core.run_core, batched over the seeds; a recorded
+lockstep run scores identically). --raw-steps: the paper's raw waypoint steps. --observer
+on|both: the controllers on sensors and the observer ("<controller>+observer"), with
+"both" also on the true state and paired against it. Writes DIR/table.md, DIR/table.json
+(means, spreads, rankings, the paired statistics under "paired"), DIR/overlay.png,
+DIR/gains.png and DIR/paired.png; case 3: the failure and thruster metrics (CASE3_KEYS) and
+their paired statistics. ``core_results`` is the in-memory scoring results.py uses too.
+Manual: docs/comparing.md.
 """
 import json
 import sys

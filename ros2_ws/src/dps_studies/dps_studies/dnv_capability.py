@@ -1,33 +1,21 @@
 """DP capability Level 1 in the manner of DNV-ST-0111: the DP number held per direction (pure).
 
-Pure core: numpy and the attainable-set linear programs of ``dps_studies.capability``; no ROS.
+Pure core: numpy and the attainable-set linear programs of ``dps_control.attainable``; no ROS.
 ``scripts/capability.sh --level1 --out DIR`` writes ``DIR/level1.json`` and
 ``DIR/level1.png`` with it (see docs/capability.md for what is and is not the standard).
 
-Method (a static balance, as DNV-ST-0111 Level 1 prescribes):
-
-- Environmental conditions: the table ``LEVEL1_TABLE`` of DP numbers 0..11 (Beaufort-based
-  wind speed, significant wave height Hs, zero-crossing period Tz, current speed 0.25 m/s at
-  DP 1, 0.50 at DP 2, 0.75 from DP 3 on).
-- Directions: the environment *comes from* theta = 0, 10, ..., 350 deg relative to the bow
-  (0: head-on, 90: from starboard, clockwise); wind, waves and current are collinear. The
-  heading is held at psi = 0, so theta is also the direction from north the environment
-  comes from; the suite's models take the direction it goes *to*, theta + 180 deg.
-- Load at DP number n and direction theta (body frame, N, N, N*m): the suite's mean wind
-  load (``dps_sim.environment``, Fossen-type coefficients, at the table's wind speed) plus
-  the current load of the suite's hull ``D nu_c`` (the vessel's D, at the table's current speed),
-  via
-  ``capability.mean_load``, plus the mean wave drift at the table's Hs and Tz
-  (``wave_drift_load``: an estimate of ours in place of the standard's Level 1 drift
-  formula, which we could not retrieve; ``wave_drift=False`` leaves it out, as Level 3
-  does unless its runs simulate the drift: by default the suite's simulated waves are
-  first-order, zero mean).
-- Held: holding margin lambda >= 1 (``capability.holding_margin``: the load times lambda is
-  attainable with every thruster within its nominal limit, i.e. thrust utilisation <= 100 %;
-  no thrust losses are modelled). The DP number of a direction is the largest n such that
-  every n' = 1..n is held (0: not even DP number 1).
-- Failure: for each direction the worst single thruster failure there (the smallest DP
-  number over the layouts with one thruster unavailable; ties: the lowest index).
+Method (a static balance, as DNV-ST-0111 Level 1 prescribes): for the environment coming
+*from* theta = 0, 10, ..., 350 deg relative to the bow (collinear wind, waves and current,
+heading held at psi = 0) and each DP number of ``LEVEL1_TABLE`` (Beaufort-based wind speed,
+Hs, Tz, current 0.25, 0.50, then 0.75 m/s), the load (body frame, N, N, N*m) is the suite's
+mean wind load plus the current on the vessel's hull ``D nu_c``
+(``dps_sim.seastate.mean_load``) plus the mean wave drift (``wave_drift_load``, an estimate
+of ours in place of the standard's formula; ``wave_drift=False`` leaves it out). Held:
+holding margin lambda >= 1 (``dps_control.attainable.holding_margin``: every thruster
+within its nominal thrust; no thrust losses are modelled). The DP number of a direction is
+the largest n with every n' = 1..n held; the failure case is the worst single thruster
+failure there (the smallest DP number; ties: the lowest index). ``level1`` returns the
+result as a JSON-ready dict. The method in full: docs/capability.md.
 """
 from __future__ import annotations
 

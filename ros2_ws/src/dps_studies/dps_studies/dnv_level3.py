@@ -2,60 +2,21 @@
 
 Pure core: the in-memory closed loop ``dps_loop.core.run_core`` (controller, thrust
 allocation and thruster plant in the loop: actuation ``thrusters``) and Level 1's static
-balance (``dps_studies.dnv_capability``) of the loads these runs apply (wind and current,
-and the mean wave drift only with ``EnvironmentConfig.wave_drift_enabled``, ``--wave-drift``
-(its slowly varying form with ``wave_drift_slowly_varying``, ``--slow-drift``):
-by default the simulated waves are first-order, zero mean); Dask only to spread
-directions over workers (``dps_studies.campaign.dask_client``).
-``scripts/capability.sh --level3 --out DIR`` writes ``DIR/level3.json``,
-``DIR/level3.png`` and ``DIR/level1_level3.png`` (docs/capability.md says what is and is not
-the standard).
+balance (``dps_studies.dnv_capability``); Dask only to spread directions over workers
+(``dps_studies.runner.dask_client``). ``scripts/capability.sh --level3 --out DIR`` writes
+``DIR/level3.json``, ``DIR/level3.png`` and ``DIR/level1_level3.png``.
 
-Method:
-
-- Conditions: the Level 1 table (``LEVEL1_TABLE``: DP number, wind speed, Hs, Tz, current
-  0.25, 0.50, then 0.75 m/s), now with the waves: the suite's wave model (modified
-  Pierson-Moskowitz spectrum, cos^2s spreading with s = 2, first-order Froude-Krylov box
-  loads) at the table's Hs and the peak period Tp = TP_PER_TZ * Tz (TP_PER_TZ = 1.408: Tz = 2 pi
-  sqrt(m0 / m2) of that spectrum is 0.7104 Tp, ``pm_tp_per_tz``). Wind (constant speed,
-  the suite's Fossen-type load), waves and current come *from* theta relative to the bow
-  (collinear); the suite's models take the direction they go *to*, theta + 180 deg.
-- Run: hold (0 m, 0 m, 0 deg) from rest at that pose for ``duration_s`` with the chosen
-  controller, the allocation and the thrusters (case 3's loop, ``case3_scenario`` with the
-  path, environment and faults replaced); the current ramps in over the first sixth of the
-  run (the wind and the waves act from t = 0). One wave realisation (seed 0) per run by
-  default, the same seed for every condition; ``realisations`` N > 1 runs seeds 0..N-1 as
-  one batch (the batch equals single runs bit for bit).
-- Held (``footprint``): after a settling time of a third of the run, every state of the
-  rest (the evaluation window, the last two thirds) lies within FOOTPRINT_RADIUS_M = 5 m
-  of the held position (horizontal distance) and within HEADING_LIMIT_DEG = 3 deg of the
-  held heading; a limit reached exactly counts as held; a run whose state is not finite
-  is not held. With N realisations a condition is held when every realisation is held;
-  the run's figures are the largest over the realisations, each one's also given.
-- Controller input: the true state (the paper's loop), or with ``observer`` the
-  wave-filtering observer on the sensors (measurement ``observer``, dps_loop.observation),
-  its wave model tuned to each condition's sea at the held heading
-  (``observed.observer_for_sea``: w0 = wp, the open-loop wave-frequency motion std), as a
-  DP system's wave filter is set for the sea it works in. The footprint is judged on the
-  true (total) motion either way.
-- Search (``search_dp_number``), per direction and condition: the first run is at the
-  Level 1 number of that direction (at least 1); if held, the DP number goes up one at a
-  time while held (to the top of the table); if not, bisection between 0 (calm: held by
-  definition) and it. This assumes "held" is monotone in the DP number: the result is a
-  held DP number whose next one up was run and not held (or the top); lower numbers are
-  not checked (a non-monotone direction is not detected).
-- Failure: one thruster fails to zero thrust from the start (t = 0), i.e. the capability
-  with the worst single thruster failure in place (not the transient of the failure).
-  Per direction the worst thruster of Level 1 there (``worst_level1_failure``: the
-  smallest Level 1 DP number, ties broken by the smallest holding margin at that DP
-  number, then the lowest index); the other five are not run. Its search starts at the
-  smaller of its Level 1 number and the intact Level 3 number (with the step up, this
-  changes the number of runs, not the result, under the monotone assumption).
-- Keep (``keep_dir``): each finished direction is written at once to
-  ``keep_dir/theta_<deg>.json`` with a key of everything that decides it (code version of the
-  suite's packages, controller, criteria, table, the layout file's text, environment,
-  direction); a later call with the same key reuses it instead of running it again, so an
-  interrupted Level 3 resumes where it stopped and loses no finished direction.
+Method: per direction theta and condition of the Level 1 table (now with the waves: the
+suite's spectrum at Hs and Tp = TP_PER_TZ * Tz), hold (0 m, 0 m, 0 deg) for ``duration_s``
+(the current ramped in over the first sixth); held (``footprint``) when every state of the
+last two thirds is within FOOTPRINT_RADIUS_M = 5 m and HEADING_LIMIT_DEG = 3 deg, with N
+``realisations`` when all are. The controller gets the true state, or with ``observer``
+the wave-filtering observer tuned to each condition's sea
+(``dps_loop.observation.observer_for_sea``). ``search_dp_number`` starts at the Level 1
+number, steps up while held, bisects when not (assuming "held" is monotone); the failure
+case is Level 1's worst thruster there (``worst_level1_failure``), failed from t = 0.
+``keep_dir`` keeps each finished direction under a key of everything that decides it, so
+an interrupted Level 3 resumes. The method in full: docs/capability.md, "Method (Level 3)".
 """
 from __future__ import annotations
 

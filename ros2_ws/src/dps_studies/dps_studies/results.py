@@ -5,21 +5,15 @@
                                 [--command TEXT]
 
 (scripts/results.sh is the one command; it bootstraps the machine and passes --command.)
-For every case (1, 2) and reference mode (the reference model, and the paper's raw waypoint
-steps) it runs the in-memory closed loop of every controller on identical seas (seeds
-0 .. N-1; dps_studies.compare.core_results, which scores exactly as a recorded ROS lockstep run
-does) and writes:
-
-- ``<out>``: provenance (date, machine, command, git commit, wall time), the definitions,
-  a summary of which paper rankings reproduce (paired 95 % t intervals excluding zero), the
-  response times of both reference modes beside Tables 4 and 6, and per case and mode the
-  comparison table with its paired statistics (dps_eval.metrics.comparison_table);
-- ``<out stem>/<case>_<mode>/``: table.md, table.json, overlay.png, gains.png, paired.png.
-
-``--cache DIR`` (scripts/results.sh uses runs/results_cache) keeps every finished job of a
-unchanged sources, so a long generation that is interrupted resumes where it stopped.
-
-Nothing in it is typed by hand: rerun the command to refresh it.
+For every case (1, 2) and reference mode (the reference model, the paper's raw waypoint
+steps) it runs every controller on identical seas in the in-memory closed loop
+(dps_studies.compare.core_results, scored exactly as a recorded ROS lockstep run) and writes
+``<out>`` (provenance, definitions, which paper rankings reproduce, the response times
+beside Tables 4 and 6, per case and mode the comparison table with its paired statistics)
+and ``<out stem>/<case>_<mode>/`` (table.md, table.json, overlay.png, gains.png,
+paired.png). ``--cache DIR`` keeps every finished job of unchanged sources, so an
+interrupted generation resumes. Nothing in it is typed by hand: rerun the command to
+refresh it. Manual: docs/comparing.md.
 """
 from __future__ import annotations
 

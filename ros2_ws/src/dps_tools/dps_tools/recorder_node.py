@@ -2,77 +2,22 @@
 
     recorder_node --ros-args -p output:=runs/<name>/bag [-p topics:="[state, tau]"] ...
 
-Parameters (RecorderSettings; all read-only):
-  output            bag directory to create (required; refused if it exists and is not empty)
-  topics            string list, default all of SUITE_TOPICS, e.g. topics:="[state, tau]"
-  split_duration_s  600.0: new file once the open one spans this much receive time (0 = off)
-  split_size_mb     0.0: new file once the open one reaches this size on disk (0 = off)
-  compression       zstd | none (MCAP chunk compression)
-  chunk_size_kb     1024: uncompressed MCAP chunk size
-  queue_depth       10000: history depth of every recording subscription
-  reorder_window_s  1.0: log-time window in which arrival order is repaired (see Order)
-  drain_timeout_s   2.0: longest drain after SIGINT/SIGTERM
-  custom_data       key=value strings for metadata.yaml custom_data, e.g.
-                    custom_data:="[case=1, controller=rafc]" (default none)
-Prints 'recorder ready: N topics' on stdout once every subscription exists.
+Subscribes (raw, never deserialized, history ``queue_depth``) to every topic of ``topics``
+(default: all of dps_common.topics.SUITE_TOPICS, in the node's namespace) and writes them
+with dps_bag.BagWriter: <output>/<name>_<i>.mcap and metadata.yaml (rosbag2 Jazzy, version
+9); log_time is the receive time, publish_time the publisher's source timestamp. Prints
+'recorder ready: N topics' once every subscription exists. Parameters (RecorderSettings,
+read-only): ``output``, ``topics``, ``split_duration_s``, ``split_size_mb``,
+``compression``, ``chunk_size_kb``, ``queue_depth``, ``reorder_window_s``,
+``drain_timeout_s``, ``custom_data``.
 
-Subscribes to every topic of `topics` (default: all of dps_common.topics.SUITE_TOPICS,
-resolved in the node's namespace) with raw=True, so messages are stored exactly as
-received, never deserialized; history depth `queue_depth` (deep, so a burst is queued
-rather than dropped).
-
-QoS: each subscription first requests reliable + transient-local, so it also gets the
-history of transient-local publishers (the suite's) that it matched only after they had
-published. Such a request is incompatible with a volatile publisher (rclpy's default QoS:
-reliable, volatile, depth 10) or a best-effort one: DDS would match nothing and deliver
-nothing. So the recorder watches the graph: when a publisher appears whose offered QoS is
-incompatible (reported by the subscription's incompatible-QoS event, and checked for one
-topic per 50 ms timer tick with get_publishers_info_by_topic), that topic's subscription is
-re-created volatile (and best-effort if the publisher is best-effort), with one log line.
-The edge: the switch takes what the old subscription has queued and then destroys it;
-messages that already-matched publishers send until the new subscription has matched them
-(discovery, typically milliseconds) are lost, and transient-local history is no longer
-delivered to the volatile subscription (nothing is recorded twice). A volatile publisher's
-messages are recorded from the moment the new subscription matched it; its node logs
-rclpy's "New subscription discovered ... requesting incompatible QoS" warning once, for the
-recorder's first subscription. Cost: one graph query per 50 ms tick.
-
-Storage (dps_bag.BagWriter): <output>/<name>_0.mcap, <name>_1.mcap, ... and
-metadata.yaml (rosbag2 Jazzy, version 9). log_time is the ROS receive time (system clock,
-from the rmw message info), publish_time the publisher's source timestamp. A topic enters
-the bag with its first message; its offered_qos_profiles are those of the publishers seen
-at that moment (what `ros2 bag record` stores) and its type hash the publisher's.
-
-Order: the executor drains one subscription at a time (up to 500 messages per callback),
-so messages reach the writer out of log-time order (measured: up to 177 ms in a case-1
-run). The writer's reorder buffer holds each message until the newest receive time seen, or
-the clock at the 50 ms timer, is `reorder_window_s` past it, then writes in log-time order.
-The buffer is bounded by time: it holds the messages received in the last
-`reorder_window_s` seconds (message rate x window). A message that arrives after the
-window passed its receive time is written at once with the window edge as its log time;
-such late messages are counted and reported in the close summary (as are messages whose
-log time was raised to keep their topic's arrival order).
-
-Splits: a file is closed before the first message (in log-time order) at or beyond its
-first log time + `split_duration_s` (also checked at every timer tick), or once it reaches
-`split_size_mb` on disk (it grows by compressed chunks), so file i's last log time <= file
-i+1's first. Closing a split finishes the MCAP file (summary, footer, fsync) and rewrites
-metadata.yaml atomically, so metadata.yaml always describes every closed file. A SIGKILL
-loses at most the open split and the reorder buffer (the last `reorder_window_s` s);
-`reindex` rebuilds metadata.yaml from the closed files if it is missing.
-
-Executors: on its own (``recorder_node``) it asks for the SingleThreadedExecutor, whose
-subscription callbacks receive the message info (DDS receive and source timestamps). In a
-composed run (``dps_tools.composed``, one EventsExecutor for every node of the run) it is
-created with ``events_executor=True``: rclpy Jazzy's EventsExecutor fails (SystemError) on
-callbacks that take the message info, so the first message of each callback is stamped with
-the callback's clock time (log and publish time); the messages it then takes itself keep
-their DDS timestamps.
-
-Stopping: SIGINT or SIGTERM starts a drain (messages already queued keep being written until
-none has arrived for 0.2 s, at most `drain_timeout_s`; then whatever the subscriptions still
-hold is taken); a second signal stops at once. Then the buffer is written, the open file
-closed, the final metadata.yaml written and a one-line summary logged.
+QoS: reliable + transient-local first; when a publisher appears that this cannot match,
+the topic is re-subscribed volatile (best-effort if need be). Order: files are in log-time
+order (a reorder window of ``reorder_window_s``) and splits do not overlap; metadata.yaml is
+rewritten at every split (a SIGKILL loses at most the open split). Stopping: SIGINT/SIGTERM
+start a drain (at most ``drain_timeout_s``), a second signal stops at once. Executors: alone
+on the SingleThreadedExecutor (message info); composed (``events_executor=True``) the first
+message of each callback is stamped with the callback's time. Manual: docs/bags.md.
 """
 import signal
 import sys

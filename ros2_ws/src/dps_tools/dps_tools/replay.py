@@ -4,28 +4,14 @@
                [--wait-subscribers N] [--wait-timeout S]
 
 Messages are published as the recorded serialized bytes (no deserialization), in recorded
-order, each due at (log_time - first) / rate after the start on the wall clock. Publishers use
-the message class of the recorded type (dps_common.topics.message_class); reliability and
-durability are the recorded offered QoS of the topic (SUITE_TOPICS QoS when none was
-recorded), history KEEP_ALL: a subscriber that cannot keep up at a high --rate slows the
-replay down (DDS flow control) rather than losing messages.
-
---clock        also publish rosgraph_msgs/Clock on /clock carrying the recorded log time of
-               each message before it is published (the recorded /clock topic, if any, is then
-               not republished)
---topics       replay only these topics (names with or without the leading '/')
---loop         start over at the end, until SIGINT/SIGTERM
---start-offset skip the first S seconds of the bag (timing starts there)
---wait-subscribers N  before publishing, wait until every publisher has N subscribers (at most
-               --wait-timeout seconds, default 10; then a warning and go on). A subscriber
-               whose side of the match completes a moment later still gets every message
-               (reliable QoS repairs it on the writer's next heartbeat)
-
-At the end replay waits (at most 30 s; SIGINT/SIGTERM end the wait at once) until reliable
-subscribers have acknowledged every message, so none is lost when the process exits.
-
-Bad input (missing or unreadable bag, unknown topic, rate <= 0, ...) prints one line and
-exits 2. SIGINT/SIGTERM end the replay with exit 0.
+order, each due at (log_time - first) / rate after the start on the wall clock, with the
+message class of the recorded type (dps_common.topics.message_class) and the recorded
+offered QoS (the suite's when none was recorded), history KEEP_ALL: a slow subscriber slows
+the replay rather than losing messages. ``--clock`` also publishes /clock with the recorded
+log times; ``--wait-subscribers N`` waits (at most ``--wait-timeout`` s) for N subscribers
+per publisher. At the end it waits (at most 30 s) until reliable subscribers have
+acknowledged every message. Bad input: one line, exit 2; SIGINT/SIGTERM: exit 0. Every
+option: docs/bags.md.
 """
 import faulthandler
 import math

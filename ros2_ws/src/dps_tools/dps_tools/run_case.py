@@ -7,37 +7,15 @@
              [--fail-at S] [--lean]
 
 Starts recorder_node, the controller, waypoint_node and plant_node as separate processes
-(no ros2 launch), each logging to DIR/logs/<name>.log. Readiness comes from the ROS graph:
-the run is under way once every node is in the graph (plant_node itself starts stepping
-once the others' readers have matched its `state`). With ``--composed`` the same nodes run
-as separate ROS nodes in one process and one executor (``composed``, ROS 2 composition; log
-DIR/logs/composed.log): same parameters, same trajectories bit for bit, same bag. Progress
-(simulated time, percent, ETA) comes from a best-effort /clock subscription sampled a few
-times a second. When the plant ends, the others are stopped, and the bag is scored
-(metrics.json, metrics.md, figures).
-
-``--controller external``: every node but the controller; the run waits (up to
-EXTERNAL_TIMEOUT_S) until a node of yours publishes ``tau`` (dps_msgs/ControlForce, answering
-each ``state`` by its step: README, "Bring your own controller or plant"), and is scored and
-compared like the others under the name "external" (examples/user_pd_controller.py is one).
-
-A node that exits early is reported as ``controller exited (signal 9) at t = 412.3 s``
-(with its own one-line error when it printed one; composed: ``composed exited (code 1) at
-t = ...: rafc_node: <reason>``, a node that failed ends the composed process, which first
-stops the others so the recorder closes its bag); the others are stopped, the partial run
-is still scored (``"partial": true``) and the exit code is 1.
-
-Case 3 (single-failure station keeping, dps_loop.scenario.case3_scenario) adds
-thrust_allocator between the controller and plant_node (actuation:=thrusters for both),
-holds (0 m, 0 m, 20 deg) and fails the worst single thruster (dps_studies.capability) at
-``--fail-at`` s (default 1800 s) of 3600 s; ``--thrusters FILE`` replaces the Northern
-Clipper layout, ``--thrusters`` on case 1 or 2 puts the thrusters in their loop too.
-``--faults`` gives the run's faults (plant_node takes the thruster faults, sensor_node the
-sensor dropouts; on case 3 instead of its failure), so every campaign row has a command
-(dps_studies.campaign_report.reproduce_command). ``--lean`` leaves out the mirrors odom and
-tau_wrench (plant_node odom_every:=0, the controller wrench_every:=0, not recorded): two
-messages fewer per step, the same trajectories and metrics. Ctrl-C stops every node, keeps
-a complete bag, scores it as partial and exits 130. Bad arguments: one line, exit 2.
+(no ros2 launch; ``--composed``: one ``composed`` process holding them all), plus the
+stages the options ask for (sensor_node and observer_node with ``--observer``,
+thrust_allocator with ``--thrusters`` and on case 3), each logging to DIR/logs/. Readiness
+comes from the ROS graph, progress from a best-effort /clock subscription; when the plant
+ends the others are stopped and the bag is scored (metrics.json, metrics.md, figures).
+``--controller external`` waits for a node of yours to publish ``tau``. A node that exits
+early is named with its exit status and the simulated time (exit 1), Ctrl-C keeps a
+complete bag (exit 130); either way the partial run is scored. Bad arguments: one line,
+exit 2. Every option, and what a run directory holds: docs/running.md.
 """
 import math
 import os
