@@ -6,10 +6,10 @@ Subscribes (raw, never deserialized, history ``queue_depth``) to every topic of 
 (default: all of dps_common.topics.SUITE_TOPICS, in the node's namespace) and writes them
 with dps_bag.BagWriter: <output>/<name>_<i>.mcap and metadata.yaml (rosbag2 Jazzy, version
 9); log_time is the receive time, publish_time the publisher's source timestamp. Prints
-'recorder ready: N topics' once every subscription exists. Parameters (RecorderSettings,
-read-only): ``output``, ``topics``, ``split_duration_s``, ``split_size_mb``,
-``compression``, ``chunk_size_kb``, ``queue_depth``, ``reorder_window_s``,
-``drain_timeout_s``, ``custom_data``.
+'recorder ready: N topics' once every subscription exists. Parameters (read-only):
+RecorderSettings (``output``, ``split_duration_s``, ``split_size_mb``, ``compression``,
+``chunk_size_kb``, ``queue_depth``, ``reorder_window_s``, ``drain_timeout_s``) and the
+string lists ``topics`` and ``custom_data``.
 
 QoS: reliable + transient-local first; when a publisher appears that this cannot match,
 the topic is re-subscribed volatile (best-effort if need be). Order: files are in log-time
