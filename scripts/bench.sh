@@ -1,23 +1,16 @@
 #!/usr/bin/env bash
-# Benchmarks (never run by the tests): core plant cost, the in-memory closed loop against its
-# goals, controller cost, the ROS loop (one process per node and composed) against the bare
-# DDS ping-pong floor, recorder throughput, thrust allocation per QP solver. Every comparison
-# is measured side by side in this one run. Output: a table per benchmark and a
-# 'BENCH_JSON {...}' line each; all of it is also written to runs/bench/<timestamp>.txt.
-#   scripts/bench.sh [--quick] [--full]
-#     --quick  fewer steps (about 3 min); --full  a full 87,000-step case 1 through ROS
+# Benchmarks (never run by the tests), each comparison side by side in one run.
+#   scripts/bench.sh [--quick | --full]   (--help: bench/bench_args.py)
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+# shellcheck disable=SC1091
+. "$here/lib/help.sh"
+dps_help_if_asked scripts/bench.sh bench/bench_args.py -- "$@"
+mode="$(dps_stdlib_python bench/bench_args.py "$@")" || exit 2
 sim_steps=87000; core_steps=3000; ctrl_steps=3000; loop_steps=10000; rec_seconds=10; alloc_steps=3000
-if [ "$#" -gt 1 ]; then
-  echo "bench.sh: one option at most, got '$*' (use --quick or --full)" >&2; exit 2
-fi
-case "${1:-}" in
-  --quick) sim_steps=20000; core_steps=1000; ctrl_steps=1000; loop_steps=3000; rec_seconds=5; alloc_steps=500;;
-  --full) loop_steps=87000;;
-  -h|--help) awk 'NR > 1 && /^#/ {sub(/^# ?/, ""); print; next} NR > 1 {exit}' "$0"; exit 0;;
-  "") ;;
-  *) echo "bench.sh: unknown option '$1' (use --quick or --full)" >&2; exit 2;;
+case "$mode" in
+  quick) sim_steps=20000; core_steps=1000; ctrl_steps=1000; loop_steps=3000; rec_seconds=5; alloc_steps=500;;
+  full) loop_steps=87000;;
 esac
 DPS_SETUP_QUIET=1 "$here/setup.sh"
 # shellcheck disable=SC1091

@@ -1,6 +1,14 @@
+#!/usr/bin/env bash
 # Shared environment of every script of the suite. Source it: `. scripts/env.sh`.
 # Activates .venv, sources ros2_ws/install/setup.bash, keeps DDS on loopback and picks a
 # ROS_DOMAIN_ID (export your own before sourcing to override it).
+# Usage: . scripts/env.sh   (run as a program it only prints this text)
+if [ "${BASH_SOURCE[0]}" = "$0" ]; then
+  awk 'NR > 1 && NR <= 5 && /^#/ {sub(/^# ?/, ""); print}' "$0"
+  case "${1:-}" in -h | --help) exit 0;; esac
+  echo "env.sh: source it (. scripts/env.sh): run as a program it changes nothing" >&2
+  exit 2
+fi
 _dps_repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 if [ ! -f "$_dps_repo/ros2_ws/install/setup.bash" ] || [ ! -x "$_dps_repo/.venv/bin/python" ]; then
   echo "env.sh: the workspace is not built; run scripts/setup.sh first" >&2

@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
-# Score a recorded run: scripts/score.sh BAG [--out DIR] [--case 1|2|3] [--controller NAME]
-#   [--seed N] [--thrusters FILE] [--no-plots] [--wall-time S] [--partial]. Writes metrics.json,
-#   metrics.md and the figures (default DIR: the bag's parent) and prints the table; --help
-#   lists every option. A bad bag gives one line and exit code 2.
+# Score a recorded run: scripts/score.sh BAG [OPTIONS]   (--help lists them:
+# dps_eval/score_args.py). Bad input: one line on stderr, exit 2.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+# shellcheck disable=SC1091
+. "$here/lib/help.sh"
+dps_help_if_asked scripts/score.sh ros2_ws/src/dps_eval/dps_eval/score_args.py -- "$@"
 DPS_SETUP_QUIET=1 "$here/setup.sh"
 # shellcheck disable=SC1091
 . "$here/env.sh"

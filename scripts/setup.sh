@@ -6,7 +6,14 @@
 #   4. colcon build of ros2_ws/ (dps_msgs, dps_sim, dps_control, dps_tools).
 # Each step records a stamp; a second run with nothing changed redoes nothing and says so.
 # Any failure prints one line naming the step (details in log/setup/<step>.log) and exits 1.
+# Usage: scripts/setup.sh (no arguments; DPS_PYTHON=/path/to/python3.11 picks the
+# interpreter, DPS_SETUP_QUIET=1 prints only the work that takes a while).
 set -euo pipefail
+case "${1:-}" in
+  -h | --help) awk 'NR > 1 && /^#/ {sub(/^# ?/, ""); print; next} NR > 1 {exit}' "$0"; exit 0;;
+  "") ;;
+  *) echo "setup.sh: unknown argument '$1' (it takes none; see --help)" >&2; exit 2;;
+esac
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="$REPO/.venv"
 LOGDIR="$REPO/log/setup"

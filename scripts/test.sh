@@ -3,7 +3,12 @@
 # Extra arguments go to pytest (e.g. scripts/test.sh -k metrics, or scripts/test.sh
 # tests/test_faults.py for one file instead of all of tests/). The names of the tests
 # that failed are printed last (from log/test-results.xml), so a CI log ends with them.
+# Usage: scripts/test.sh [PYTEST ARGS...]   (--help: this text; pytest's own: -- --help)
 set -euo pipefail
+case "${1:-}" in
+  -h | --help) awk 'NR > 1 && /^#/ {sub(/^# ?/, ""); print; next} NR > 1 {exit}' "$0"; exit 0;;
+  --) shift;;
+esac
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 "$here/setup.sh"
 # shellcheck disable=SC1091

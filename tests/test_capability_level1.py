@@ -9,6 +9,7 @@ DP number; the failure curve never above the intact one; bad input refused with 
 """
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -247,7 +248,27 @@ def test_cli_writes_json_and_png(tmp_path, capsys):
     assert res["directions"][0]["intact"]["dp_number"] == 5 and res["wave_drift"] == "left out"
 
 
-@pytest.mark.parametrize("extra", [[], ["--simulate"], ["--thrusters", "/nonexistent.yaml"],
+def test_cli_level1_writes_to_runs_by_default(tmp_path, monkeypatch):
+    monkeypatch.setenv("DPS_REPO", str(tmp_path))
+    assert capability.main(["--level1", "--thrusters", str(_hand_file(tmp_path)),
+                            "--direction-step", "90"]) == 0
+    res = json.loads((tmp_path / "runs" / "capability_level1" / "level1.json").read_text())
+    assert re.fullmatch(r"[0-9a-f]{40}", res["generated"]["git"]["commit"] or "0" * 40)
+    assert res["generated"]["versions"]["scipy"]
+
+
+def test_cli_report_writes_into_the_out_directory(tmp_path, capsys):
+    out = tmp_path / "docs"
+    assert capability.main(["--thrusters", str(_hand_file(tmp_path)), "--out", str(out)]) == 0
+    text = (out / "thrusters_capability.md").read_text()
+    assert f"by `scripts/capability.sh --thrusters {tmp_path / 'hand.yaml'} --out {out}` at " \
+           "commit " in text and "versions: python 3.11" in text
+    assert capability.main(["--out", str(out / "x.md")]) == 2
+    assert capsys.readouterr().err.strip().endswith(
+        "x.md: a directory is expected (it gets thrusters_capability.md)")
+
+
+@pytest.mark.parametrize("extra", [["--simulate"], ["--thrusters", "/nonexistent.yaml"],
                                    ["--direction-step", "7"], ["--out-file"]])
 def test_cli_bad_input_one_line_exit_2(tmp_path, capsys, extra):
     args = ["--level1"]

@@ -388,10 +388,18 @@ def test_compare_rejects_bad_arguments_before_any_run(tmp_path, args, needle):
     assert not (tmp_path / "c" / "runs").exists(), "no run was started"
 
 
-def test_compare_takes_steps_or_duration_not_both(tmp_path, capsys):
-    from dps_studies.compare import main
-    assert main(["--core", "--steps", "5", "--duration", "1", "--out", str(tmp_path)]) == 2
-    assert capsys.readouterr().err.strip() == "compare: --steps and --duration: give one"
+@pytest.mark.parametrize("args, line", [
+    (["--core", "--steps", "5", "--duration", "1"], "--steps and --duration: give one"),
+    (["--steps", "5"], "--steps: only with --core (ROS runs take --duration)"),
+    (["--core", "--lean"], "--lean: only for ROS runs, not with --core"),
+    (["--runs", "x", "--observer", "on"], "--runs: the runs are made already (no --duration "
+                                          "or --observer)"),
+])
+def test_compare_refuses_an_option_its_mode_would_ignore(tmp_path, capsys, args, line):
+    from dps_tools.compare_runs import main
+    assert main([*args, "--out", str(tmp_path / "c")]) == 2
+    assert capsys.readouterr().err.strip() == f"compare.sh: {line}"
+    assert not (tmp_path / "c").exists()
 
 
 def test_compare_core_and_ros_give_tables_beside_the_paper(tmp_path):

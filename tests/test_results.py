@@ -16,10 +16,12 @@ RESULTS = str(REPO / "scripts" / "results.sh")
 
 @pytest.fixture(scope="module")
 def generated(tmp_path_factory):
-    out = tmp_path_factory.mktemp("results") / "results.md"
-    args = ["--seeds", "2", "--controllers", "rafc fuzzy", "--duration", "450", "--out", str(out)]
+    folder = tmp_path_factory.mktemp("results")
+    args = ["--seeds", "2", "--controllers", "rafc fuzzy", "--duration", "450", "--out",
+            str(folder)]
     res = subprocess.run([RESULTS, *args], capture_output=True, text=True, timeout=1200)
     assert res.returncode == 0, res.stdout[-1500:] + res.stderr[-1500:]
+    out = folder / "results.md"           # --out DIR: the page and its tables in DIR
     return out, out.read_text()
 
 
@@ -29,8 +31,9 @@ def test_results_page_has_provenance_and_every_table(generated):
     assert re.search(r"^- Machine: .+, \d+ logical cores, .*Python 3\.11", text, re.M)
     # recorded so that it can be pasted back into a shell: the two names stay one argument
     assert ("- Command: `scripts/results.sh --seeds 2 --controllers 'rafc fuzzy' --duration 450 "
-            f"--out {out}`") in text
+            f"--out {out.parent}`") in text
     assert re.search(r"^- Git commit: [0-9a-f]{40}", text, re.M)
+    assert re.search(r"^- Versions: python 3\.11\.\d+, .*numpy \d", text, re.M)
     assert "the first 4500 steps (450 s)" in text
     assert "## Which of the paper's rankings reproduce" in text
     assert "| 1 | raw waypoint steps (paper mode) | Response time (s) |" in text
@@ -65,13 +68,23 @@ def test_results_files_and_modes(generated):
 
 @pytest.mark.parametrize("args, needle", [(["--seeds", "1"], "--seeds"),
                                           (["--controllers", "lqr"], "--controllers"),
+                                          (["--cases", "1 3"], "--cases 1 3"),
                                           (["--duration", "-5"], "--duration"),
+                                          (["--cache", "c", "--no-cache"], "give one"),
                                           (["--bogus"], "--bogus")])
 def test_results_rejects_bad_arguments(tmp_path, args, needle):
-    res = subprocess.run([RESULTS, "--out", str(tmp_path / "r.md"), *args], capture_output=True,
+    res = subprocess.run([RESULTS, "--out", str(tmp_path / "r"), *args], capture_output=True,
                          text=True, timeout=300)
     assert res.returncode == 2 and needle in res.stderr and len(res.stderr.splitlines()) == 1
-    assert not (tmp_path / "r.md").exists()
+    assert not (tmp_path / "r").exists()
+
+
+def test_results_out_is_a_directory(tmp_path, capsys):
+    from dps_studies import results
+    assert results.main(["--out", str(tmp_path / "results.md"), "--seeds", "2"]) == 2
+    assert capsys.readouterr().err.strip() == (f"results: --out '{tmp_path / 'results.md'}': "
+                                               "a directory is expected (it gets results.md "
+                                               "and results/)")
 
 
 def test_jobs_in_worker_processes_give_the_serial_result():
@@ -94,26 +107,28 @@ def test_an_interrupt_ends_the_tool_in_one_line(tmp_path, monkeypatch, capsys, t
     """Ctrl-C while simulating: exit 130, one line saying what is kept, nothing written."""
     import signal
 
-    from dps_studies import compare, results
+    from dps_studies import results
+    from dps_tools import compare_runs
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
     old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
-    out = tmp_path / "out.md"
+    out = tmp_path / "out"
     try:
         if tool == "results":
             monkeypatch.setattr(results, "run_all", interrupted)
             rc = results.main(["--out", str(out), "--seeds", "2", "--cache", str(tmp_path)])
         else:
-            monkeypatch.setattr(compare, "core_results", interrupted)
-            rc = compare.main(["--core", "--out", str(out)])
+            monkeypatch.setattr(compare_runs, "core_results", interrupted)
+            rc = compare_runs.main(["--core", "--out", str(out)])
     finally:
         for s, handler in old.items():
             signal.signal(s, handler)
     err = capsys.readouterr().err.strip()
+    name = {"results": "results", "compare": "compare.sh"}[tool]
     assert rc == 130 and len(err.splitlines()) == 1, err
-    assert err.startswith(f"{tool}: interrupted; ") and str(out) in err, err
-    assert not out.exists()
+    assert err.startswith(f"{name}: interrupted; ") and str(out) in err, err
+    assert not (out / "results.md").exists() and not (out / "table.md").exists()
 
 
 def test_the_summary_names_each_reproduced_ranking_in_the_papers_direction():

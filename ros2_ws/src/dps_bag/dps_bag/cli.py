@@ -16,8 +16,9 @@ import sys
 from datetime import datetime, timezone
 from pathlib import Path
 
-from dps_common.cli import OneLineParser, UsageError
+from dps_common.cli import UsageError
 
+from dps_bag.cli_args import baginfo_parser, reindex_parser
 from dps_bag.metadata import BagError, locate, one_line, reindex
 from dps_bag.reader import bag_summary, verify
 
@@ -34,10 +35,7 @@ def _run(name, body, argv):
 # reindex
 # --------------------------------------------------------------------------------------------
 def _reindex(argv):
-    parser = OneLineParser(prog="reindex", description="Rebuild a bag's metadata.yaml from "
-                           "its complete .mcap files.")
-    parser.add_argument("bag", help="rosbag2 bag directory")
-    args = parser.parse_args(argv)
+    args = reindex_parser().parse_args(argv)
     info, skipped = reindex(args.bag)
     path = Path(args.bag) / "metadata.yaml"
     print(f"reindex: wrote {path}: {info['message_count']} messages in "
@@ -102,11 +100,7 @@ def info_lines(path):
 
 
 def _baginfo(argv):
-    parser = OneLineParser(prog="baginfo", description="Describe a rosbag2 bag (MCAP).")
-    parser.add_argument("bag", help="rosbag2 bag directory or .mcap file")
-    parser.add_argument("--verify", action="store_true",
-                        help="read every message and check counts, order and splits")
-    args = parser.parse_args(argv)
+    args = baginfo_parser().parse_args(argv)
     for line in info_lines(args.bag):
         print(line)
     if not args.verify:

@@ -18,23 +18,45 @@ executor, as ROS 2 composition does: when the first node ends (normally or not),
 node is asked to stop and the process ends once all have.
 
 A bad parameter raises ``dps_common.params.ParameterError`` from the constructor (exit 2).
+Nothing given is silently ignored: once a node is constructed, an override (``-p``, a
+params file's section of the node) naming no parameter it declared is refused in one line
+naming the closest valid name (exit 2); names from a wildcard section (``/**``) that the node
+lacks are left to the other nodes and logged. A list mixing integers and floats
+(``M:=[1.0,0,...]``, which rcl refuses) is taken as a list of floats. With the environment
+variable DPS_PARAMETERS_DIR set (run_case sets it), every node writes its effective
+parameters to DIR/<node>.yaml once constructed (run_case gathers them into run.yaml).
+``SETTINGS`` / ``EXTRA_PARAMETERS`` of a node class name what it declares, so that
+``parameter_names()`` tells a supervisor the valid names before any node starts.
 """
 import os
+import re
+import shutil
 import signal
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
-from dps_common import faults
+from dps_common import faults, overrides, schema, yamlio
 from dps_common import params as _params
 from dps_common.params import ParameterError
 from dps_common.stamps import check_step_stamp
 
 #: close(): the longest wall time a node waits for its readers' acknowledgments, s
 ACK_WAIT_S = 10.0
+
+#: the parameters rclpy's Node declares itself (valid on every node)
+ROS_PARAMETERS = ("use_sim_time", "start_type_description_service")
+#: environment variable: the directory where each node writes its effective parameters
+PARAMETERS_DIR_ENV = "DPS_PARAMETERS_DIR"
+#: corrected copies of params files holding mixed int/float lists (overrides.float_lists)
+_FLOAT_LISTS_DIR = Path(tempfile.gettempdir()) / f"dps-params-{os.getpid()}"
+_global_argv = []       # the arguments run_nodes gave rclpy.init (what every node sees)
 
 __all__ = ["SuiteNode", "CountingPublisher", "RunFailed", "make_executor", "run", "run_nodes",
            "say"]
@@ -81,13 +103,87 @@ class SuiteNode(Node):
     """
 
     executor_kind = "events"
+    #: ((settings class, parameter prefix), ...) the node declares with declare_settings
+    SETTINGS = ()
+    #: parameters it declares otherwise (e.g. "faults")
+    EXTRA_PARAMETERS = ()
+
+    @classmethod
+    def parameter_names(cls, **fixed):
+        """Names of the parameters the node declares (``fixed``: its constructor's arguments).
+
+        What a supervisor checks a command line against before the node starts; a test
+        checks it against what each node really declares.
+        """
+        names = {prefix + row.name for settings, prefix in cls.SETTINGS
+                 for row in schema.settings(settings)}
+        return names | set(cls.EXTRA_PARAMETERS) | set(ROS_PARAMETERS)
 
     def __init__(self, name, **kwargs):
+        if kwargs.get("cli_args"):
+            kwargs["cli_args"] = overrides.float_lists(kwargs["cli_args"], _FLOAT_LISTS_DIR)
         super().__init__(name, **kwargs)
+        self._given_argv = (list(_global_argv) if kwargs.get("use_global_arguments", True)
+                            else []) + list(kwargs.get("cli_args") or [])
+        self._checked = False
         self.done = False
         self.failure = None
         self._counted = []
         self._live = None
+
+    def create_publisher(self, *args, **kwargs):
+        """Create a publisher, once the overrides are checked (check_overrides)."""
+        self._check_before_use()
+        return super().create_publisher(*args, **kwargs)
+
+    def create_subscription(self, *args, **kwargs):
+        """Create a subscription, once the overrides are checked (check_overrides)."""
+        self._check_before_use()
+        return super().create_subscription(*args, **kwargs)
+
+    def _check_before_use(self):
+        # rclpy's own publishers and services are created before SuiteNode sets _checked
+        if getattr(self, "_checked", True) is False:
+            self.check_overrides()
+
+    def check_overrides(self):
+        """Refuse an override naming no parameter of this node (ParameterError, one line).
+
+        Runs when the node creates its first publisher or subscription (its parameters are
+        declared by then, and it has neither said it is ready nor touched a topic) and,
+        for a node that has none, once it is constructed. Names from a wildcard section
+        this node lacks are logged, not refused: they are for the other nodes.
+        """
+        if self._checked:
+            return
+        self._checked = True
+        declared = set(self._parameters)
+        # rclpy keeps the overrides of the node (params files, -p, parameter_overrides)
+        # in this attribute; it has no public accessor
+        given = set(getattr(self, "_parameter_overrides", {}))
+        unknown = sorted(given - declared)
+        if not unknown:
+            return
+        where, wild = overrides.origins(self._given_argv, self.get_name())
+        for name in unknown:
+            if name not in wild:
+                raise ParameterError(overrides.unknown_parameter(name, declared,
+                                                                 where.get(name)))
+        self.get_logger().info(f"not parameters of this node, left to the others (wildcard "
+                               f"section): {', '.join(unknown)}")
+
+    def record_parameters(self):
+        """Write the effective parameters to $DPS_PARAMETERS_DIR/<node>.yaml (when it is set)."""
+        folder = os.environ.get(PARAMETERS_DIR_ENV)
+        if not folder:
+            return
+        values = {name: _params.plain(self.get_parameter(name).value)
+                  for name in sorted(self._parameters)}
+        stem = self.get_fully_qualified_name().strip("/").replace("/", ".")
+        path = Path(folder) / f"{stem}.yaml"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(yamlio.dump({"node": self.get_fully_qualified_name(),
+                                     "parameters": values}, flat_lists=True))
 
     # -- the contract
     def finish(self):
@@ -222,6 +318,35 @@ def run(node_class, name, args=None, **kwargs):
     return run_nodes([(name, lambda: node_class(**kwargs))], name, args)
 
 
+def _rcl_text(exc):
+    """One line of an rcl error, without its source locations."""
+    return re.sub(r",? at /\S+:\d+", "", " ".join(str(exc).split()))
+
+
+def _init(argv):
+    """rclpy.init with ``argv`` (mixed int/float lists made float lists); None or a problem.
+
+    The params files and -p rules are checked first, so that a missing file or a rule
+    without ``:=`` is one line (rcl would log an error of its own before raising).
+    """
+    global _global_argv
+    _, files = overrides.ros_arguments(argv)
+    for f in files:
+        try:
+            overrides.load_params_file(f)
+        except overrides.OverrideError as exc:
+            return f"--params-file {exc}"
+    for i, a in enumerate(argv):
+        if a in ("-p", "--param") and i + 1 < len(argv) and ":=" not in argv[i + 1]:
+            return f"-p '{argv[i + 1]}': expected NAME:=VALUE"
+    _global_argv = overrides.float_lists(argv, _FLOAT_LISTS_DIR)
+    try:
+        rclpy.init(args=_global_argv)
+    except RCLError as exc:
+        return _rcl_text(exc)
+    return None
+
+
 def run_nodes(factories, name, args=None, kind=None):
     """Create the nodes (``factories``: (label, callable returning a SuiteNode)) and spin them.
 
@@ -238,7 +363,10 @@ def run_nodes(factories, name, args=None, kind=None):
 
     # SIGTERM takes the same clean path as Ctrl-C (rclpy chains to this handler).
     signal.signal(signal.SIGTERM, on_sigterm)
-    rclpy.init(args=args if args is not None else sys.argv)
+    problem = _init(args if args is not None else sys.argv)
+    if problem:
+        print(f"{name}: {problem}", file=sys.stderr, flush=True)
+        return 2
     nodes = []
     code, error, who = 0, None, name
     try:
@@ -249,6 +377,8 @@ def run_nodes(factories, name, args=None, kind=None):
             if not isinstance(node, SuiteNode):
                 raise TypeError(f"{type(node).__name__} is not a SuiteNode")
             nodes.append(node)
+            node.check_overrides()
+            node.record_parameters()
         who = name
         if kind is None and any(n.executor_kind == "single" for n in nodes):
             kind = "single"
@@ -279,6 +409,8 @@ def run_nodes(factories, name, args=None, kind=None):
             raise RunFailed(failed.failure)
     except ParameterError as exc:
         code, error = 2, str(exc)
+    except RCLError as exc:      # a node's own command line (composed) rcl cannot parse
+        code, error = 2, _rcl_text(exc)
     except RunFailed as exc:
         code, error = 1, str(exc)
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -298,6 +430,7 @@ def run_nodes(factories, name, args=None, kind=None):
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+        shutil.rmtree(_FLOAT_LISTS_DIR, ignore_errors=True)
     if error is not None:
         # last, so it is the line a supervisor (scripts/run_case.sh) shows
         print(f"{who}: {error}", file=sys.stderr, flush=True)

@@ -27,7 +27,8 @@ from rclpy.exceptions import (
 
 from dps_common import schema
 
-__all__ = ["ParameterError", "declare_settings", "descriptor", "ros_default", "LiveSettings"]
+__all__ = ["ParameterError", "declare_settings", "descriptor", "ros_default", "plain",
+           "LiveSettings"]
 
 
 class ParameterError(ValueError):
@@ -65,7 +66,7 @@ def descriptor(row: schema.Setting, name: str | None = None) -> ParameterDescrip
     return desc
 
 
-def _plain(value):
+def plain(value):
     """Convert a ROS parameter value to plain Python (arrays as lists)."""
     if isinstance(value, (list, tuple)) or type(value).__name__ == "array":
         return list(value)
@@ -91,7 +92,7 @@ def declare_settings(node, cls, prefix: str = ""):
                 ParameterException) as exc:
             text = " ".join(str(exc).split())
             raise ParameterError(f"parameter '{name}': {text}") from None
-        values[row.name] = _plain(param.value)
+        values[row.name] = plain(param.value)
     try:
         return schema.from_mapping(cls, values)
     except schema.SettingError as exc:
@@ -124,7 +125,7 @@ class LiveSettings:
             changes = {}
             for p in params:
                 if p.name.startswith(prefix) and p.name[len(prefix):] in names:
-                    changes[p.name[len(prefix):]] = _plain(p.value)
+                    changes[p.name[len(prefix):]] = plain(p.value)
             if not changes:
                 continue
             try:

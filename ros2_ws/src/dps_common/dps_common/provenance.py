@@ -5,25 +5,38 @@
   "with uncommitted changes" when the code that produces numbers (CODE_PATHS) differs;
 - ``git_version(repo)``: (commit, dirty) of the checkout, None where git cannot tell;
 - ``code_version()``: a hash of the suite's imported Python sources (every ``dps_*`` package
-  on sys.path but the generated dps_msgs), so a row or a cached result names its code.
+  on sys.path but the generated dps_msgs), so a row or a cached result names its code;
+- ``versions()``: the versions of the packages the numbers depend on (those installed);
+- ``record(command, repo)``: what every output directory records (run.yaml, the generated
+  pages): command, date (UTC), machine, git commit and dirty flag, versions;
+  ``write_record(directory, command)`` writes it as ``directory``/run.yaml.
 """
 from __future__ import annotations
 
+import datetime
 import hashlib
 import importlib
+import importlib.metadata
 import os
 import pkgutil
 import platform
 import subprocess
 from pathlib import Path
 
+from dps_common import yamlio
 from dps_common.cli import repo_dir
 
-__all__ = ["CODE_PATHS", "machine", "git_commit", "git_version", "code_version",
-           "suite_packages"]
+__all__ = ["CODE_PATHS", "PACKAGES", "machine", "git_commit", "git_version", "code_version",
+           "suite_packages", "versions", "record", "write_record", "RUN_YAML"]
 
 #: what produces the numbers: a change here makes a result "with uncommitted changes"
 CODE_PATHS = ("ros2_ws/src", "scripts", "requirements.lock")
+#: the file of a run or output directory that says where it comes from
+RUN_YAML = "run.yaml"
+#: distributions whose versions a result records (those installed; numba only if present)
+PACKAGES = ("ros-jazzy-rclpy", "ros-jazzy-rmw-fastrtps-cpp", "numpy", "scipy", "rosbags",
+            "mcap", "mcap-ros2-support", "numba", "matplotlib", "PyYAML", "dask",
+            "distributed", "pandas", "pyarrow", "quadprog")
 
 
 def machine() -> str:
@@ -69,14 +82,17 @@ def git_commit(repo: Path) -> tuple[str, str]:
 
 
 def git_version(repo=None):
-    """(commit, dirty) of the repository (None, None where git cannot tell)."""
+    """(commit, dirty) of the repository (None, None where git cannot tell).
+
+    Dirty: the code that produces numbers (CODE_PATHS) differs from the commit.
+    """
     repo = Path(repo) if repo else repo_dir()
     try:
         commit = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"],
                                 capture_output=True, text=True, timeout=30).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain", "--",
-                                "ros2_ws/src"], capture_output=True, text=True,
-                               timeout=30).stdout.strip() != ""
+        dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain",
+                                "--untracked-files=all", "--", *CODE_PATHS],
+                               capture_output=True, text=True, timeout=30).stdout.strip() != ""
     except (OSError, subprocess.SubprocessError):
         return None, None
     return (commit or None), (dirty if commit else None)
@@ -97,3 +113,36 @@ def code_version():
             h.update(f"{pkg}/{f.relative_to(root).as_posix()}\n".encode())
             h.update(f.read_bytes())
     return h.hexdigest()[:16]
+
+
+def versions():
+    """{distribution: version} of PACKAGES that are installed, and Python's."""
+    out = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            continue
+    return out
+
+
+def record(command, repo=None):
+    """Return what an output records of where it comes from (run.yaml, a page).
+
+    {"command", "date" (UTC, ISO 8601 to the second), "machine", "git": {"commit",
+    "dirty"}, "versions"}; ``command`` as a user reruns it (dps_common.cli.command_line).
+    """
+    commit, dirty = git_version(repo)
+    return {"command": command,
+            "date": datetime.datetime.now(datetime.timezone.utc).strftime(
+                "%Y-%m-%dT%H:%M:%SZ"),
+            "machine": machine(),
+            "git": {"commit": commit, "dirty": dirty},
+            "versions": versions()}
+
+
+def write_record(directory, command, repo=None):
+    """Write ``record(command)`` to ``directory``/run.yaml (RUN_YAML); return the record."""
+    rec = record(command, repo)
+    (Path(directory) / RUN_YAML).write_text(yamlio.dump(rec, flat_lists=True))
+    return rec

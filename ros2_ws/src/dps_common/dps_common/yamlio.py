@@ -17,10 +17,24 @@ class _NoAliasDumper(yaml.SafeDumper):
         return True
 
 
-def dump(data, stream=None):
+class _FlatListDumper(_NoAliasDumper):
+    """_NoAliasDumper writing each list of scalars on one line (``[1.0, 0.0, 0.0]``)."""
+
+
+def _list(dumper, data):
+    flat = all(v is None or isinstance(v, (bool, int, float, str)) for v in data)
+    return dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=flat)
+
+
+_FlatListDumper.add_representer(list, _list)
+
+
+def dump(data, stream=None, flat_lists=False):
     """Dump `data` as block-style YAML without anchors/aliases, keys in insertion order.
 
-    Returns the text when `stream` is None, else writes it to the stream.
+    Returns the text when `stream` is None, else writes it to the stream. ``flat_lists``:
+    each list of scalars on one line (a matrix parameter stays readable).
     """
-    return yaml.dump(data, stream, Dumper=_NoAliasDumper, sort_keys=False,
-                     default_flow_style=False, allow_unicode=True)
+    return yaml.dump(data, stream, Dumper=_FlatListDumper if flat_lists else _NoAliasDumper,
+                     sort_keys=False, default_flow_style=False, allow_unicode=True,
+                     width=1000 if flat_lists else 80)

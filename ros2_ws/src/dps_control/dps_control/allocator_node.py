@@ -47,6 +47,9 @@ class AllocatorNodeSettings:
 class ThrustAllocatorNode(SuiteNode):
     """Thin ROS wrapper of dps_control.allocation.Allocator (one vessel)."""
 
+    SETTINGS = ((Timing, ""), (ThrusterFileSettings, ""), (AllocatorConfig, ""),
+                (AllocatorNodeSettings, ""))
+
     def __init__(self, **node_kwargs):
         super().__init__("thrust_allocator", **node_kwargs)
         self.dt = self.declare_settings(Timing).dt

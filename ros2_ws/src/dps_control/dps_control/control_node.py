@@ -73,6 +73,14 @@ def law_settings(default):
 class ControlNode(SuiteNode):
     """Thin ROS wrapper of dps_control.controllers (one vessel)."""
 
+    SETTINGS = ((Timing, ""), (VesselConfig, ""), (ControlNodeSettings, ""))
+
+    @classmethod
+    def parameter_names(cls, default_controller="rafc", **fixed):
+        """Return the names of law ``default_controller``: ours, its gains, ``controller``."""
+        return super().parameter_names(**fixed) | {"controller"} | {
+            row.name for row in schema.settings(gains_class(default_controller))}
+
     def __init__(self, default_controller="rafc", node_name=None, **node_kwargs):
         super().__init__(node_name or laws.node_name(default_controller), **node_kwargs)
         # which law (and so which gains) is known only once `controller` is read

@@ -55,6 +55,9 @@ class _Meas:
 class ObserverNode(SuiteNode):
     """Estimates the state of every measured step (see the module docstring)."""
 
+    SETTINGS = ((Timing, ""), (VesselConfig, ""), (ObserverConfig, "observer."),
+                (SensorFigures, ""), (ObserverNodeSettings, ""))
+
     def __init__(self, **node_kwargs):
         super().__init__("observer_node", **node_kwargs)
         self.dt = self.declare_settings(Timing).dt

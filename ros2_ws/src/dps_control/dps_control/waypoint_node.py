@@ -43,6 +43,8 @@ class WaypointNodeSettings:
 class WaypointNode(SuiteNode):
     """Serves the reference of every state step (dps_control.paths.ReferenceGenerator)."""
 
+    SETTINGS = ((Timing, ""), (PathConfig, ""), (ReferenceConfig, ""), (WaypointNodeSettings, ""))
+
     def __init__(self, **node_kwargs):
         super().__init__("waypoint_node", **node_kwargs)
         self.dt = self.declare_settings(Timing).dt

@@ -18,7 +18,7 @@ import numpy as np
 import yaml
 from dps_bag import METADATA, BagError, arrays_from_messages, bag_summary, read_bag
 from dps_common import stamps
-from dps_common.cli import OneLineParser, UsageError
+from dps_common.cli import UsageError
 from dps_common.marine import quaternion_to_yaw
 from dps_common.thrusters import load_layout
 from dps_common.vessel import default_vessel
@@ -30,7 +30,14 @@ from dps_eval.estimation import (
     estimation_markdown,
     observer_run,
 )
-from dps_eval.metrics import METRIC_KEYS, PAPER_TABLES, compute_metrics, markdown_table
+from dps_eval.metrics import (
+    AXES,
+    METRIC_KEYS,
+    PAPER_TABLES,
+    compute_metrics,
+    markdown_table,
+)
+from dps_eval.score_args import build_parser
 from dps_eval.station import core_station_metrics, held_pose, station_metrics
 
 REQUIRED = ("state", "tau", "path")
@@ -183,6 +190,7 @@ def score_arrays(t, eta, path, saturated=None, disturbance=None, **info):
     out["saturation_fraction"] = m["saturation_fraction"]
     out["sim_time_s"] = m["sim_time_s"]
     out["wall_time_s"] = info.get("wall_time_s")
+    out["unscored"] = unscored_reason(m, path, info.get("case"))
     out["per_step"] = m["per_step"]
     return out
 
@@ -209,6 +217,43 @@ def score_core_run(run, b, sc, **info):
     return metrics
 
 
+def check_labels(recorded, **given):
+    """Refuse a given case, controller or seed that contradicts the bag's (ValueError).
+
+    ``recorded``: the bag's custom_data (run_case writes case, controller and seed there; the
+    controller may come from controller/status); None in ``given``: not given.
+    """
+    for key, value in given.items():
+        if value is None or recorded.get(key) in (None, ""):
+            continue
+        if str(value) != str(recorded[key]):
+            raise ValueError(f"--{key} {value} contradicts the bag, which records {key} "
+                             f"{recorded[key]} (its metadata); leave --{key} out")
+
+
+def unscored_reason(m, path, case=None):
+    """Why a run scored no waypoint step (one line), or None (a step scored, or none to score).
+
+    ``m``: compute_metrics' result; ``path``: the (M, 4) waypoint table. A path without steps
+    (station keeping) has nothing to score and gets None.
+    """
+    if m["per_step"]:
+        return None
+    p = np.asarray(path, dtype=float)
+    least = compute_metrics.__kwdefaults__["min_step_m"]     # what counts as a step
+    axes = slice(1, 1 + len(AXES))
+    steps = [k for k in range(1, len(p)) if np.any(np.abs(p[k, axes] - p[k - 1, axes])
+                                                     >= least - 1e-9)]
+    if not steps:
+        return None
+    k = steps[0]
+    end = f"{p[k + 1, 0]:g} s" if k + 1 < len(p) else "the end of the path"
+    whose = f"case {case}'s" if case else "the path's"
+    why = f" ({m['skipped'][0]['reason']})" if m["skipped"] else ""
+    return (f"no waypoint step settled in the {m['sim_time_s']:g} s run: {whose} first step "
+            f"is scored from {p[k, 0]:g} s to {end}{why}")
+
+
 def _int_or_none(value):
     try:
         return int(value)
@@ -226,6 +271,7 @@ def score_bag(bag, out_dir=None, case=None, controller=None, seed=None, wall_tim
     """
     run = load_run(bag)
     info = run["info"]
+    check_labels(info, case=case, controller=controller, seed=seed)
     reference = reference or info.get("reference")
     case = _int_or_none(case if case is not None else info.get("case"))
     controller = controller or info.get("controller")
@@ -253,6 +299,8 @@ def score_bag(bag, out_dir=None, case=None, controller=None, seed=None, wall_tim
     title = f"case {case}, {controller}, seed {seed}" + (" (partial run)" if partial else "")
     table = metrics_markdown(metrics, title, paper)
     (out / "metrics.md").write_text(table + "\n")
+    if metrics["unscored"]:
+        table = metrics["unscored"]
     if plots:
         write_plots(run, out, metrics)
     return metrics, table
@@ -263,7 +311,8 @@ def metrics_markdown(metrics, title, paper=None):
 
     The blocks are separated by blank lines: a line right under a table reads as a row.
     """
-    blocks = [f"# Metrics: {title}", markdown_table(metrics, paper=paper).strip("\n")]
+    blocks = [f"# Metrics: {title}", metrics.get("unscored")
+              or markdown_table(metrics, paper=paper).strip("\n")]
     if "failure" in metrics:
         blocks.append(failure_table(metrics))
     blocks.append(estimation_markdown(metrics).strip("\n"))
@@ -333,28 +382,20 @@ def write_plots(run, out, metrics=None):
 
 def main(argv=None):
     """Score a bag from the command line; print the table. Bad input: one line, exit 2."""
-    ap = OneLineParser(prog="score", description="Score a recorded DPS run.")
-    ap.add_argument("bag")
-    ap.add_argument("--out")
-    ap.add_argument("--case", type=int, choices=(1, 2, 3))
-    ap.add_argument("--thrusters", help="thruster layout of the run (default: Northern "
-                    "Clipper)")
-    ap.add_argument("--controller")
-    ap.add_argument("--seed", type=int)
-    ap.add_argument("--wall-time", type=float, dest="wall_time")
-    ap.add_argument("--partial", action="store_true")
-    ap.add_argument("--no-plots", action="store_true")
     try:
-        args = ap.parse_args(argv)
+        args = build_parser().parse_args(argv)
     except UsageError as exc:
         print(f"score: {exc}", file=sys.stderr)
         return 2
     try:
-        _, table = score_bag(args.bag, args.out, args.case, args.controller, args.seed,
-                             args.wall_time, args.partial, not args.no_plots,
-                             thrusters_file=args.thrusters)
+        metrics, table = score_bag(args.bag, args.out, args.case, args.controller, args.seed,
+                                   args.wall_time, args.partial, not args.no_plots,
+                                   thrusters_file=args.thrusters)
     except (BagError, ValueError, OSError) as exc:
         print(f"score: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    if metrics["unscored"]:
+        print(f"score: {args.bag}: {metrics['unscored']}", file=sys.stderr)
         return 2
     print(table)
     return 0

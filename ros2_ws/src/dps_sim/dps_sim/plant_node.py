@@ -109,6 +109,9 @@ class PlantNodeSettings:
 class PlantNode(SuiteNode):
     """Thin ROS wrapper of dps_sim.plant.Plant (one vessel)."""
 
+    SETTINGS = ((PlantConfig, ""), (PlantNodeSettings, ""), (ThrusterFileSettings, ""))
+    EXTRA_PARAMETERS = ("faults",)
+
     def __init__(self, **node_kwargs):
         super().__init__("plant_node", **node_kwargs)
         self.config = self.declare_settings(PlantConfig)

@@ -52,6 +52,9 @@ class SensorNodeSettings:
 class SensorNode(SuiteNode):
     """Measures every state step (see the module docstring)."""
 
+    SETTINGS = ((Timing, ""), (SensorFigures, ""), (SensorNodeSettings, ""))
+    EXTRA_PARAMETERS = ("faults",)
+
     def __init__(self, **node_kwargs):
         super().__init__("sensor_node", **node_kwargs)
         self.dt = self.declare_settings(Timing).dt

@@ -1,17 +1,18 @@
 """campaign: run a campaign file on Dask, then analyse it (scripts/campaign.sh; docs/campaigns.md).
 
-    campaign FILE --out DIR [--workers N] [--scheduler ADDRESS] [--serial] [--no-analysis]
-
-Bad input: one line on stderr, exit code 2; a failing task: one line naming it, exit 1 (the
-finished rows stay); SIGINT or SIGTERM: one line naming the runs kept, exit 130 (the same
-command resumes).
+Options: dps_studies.campaign_args. Bad input: one line on stderr, exit code 2; a failing
+task: one line naming it, exit 1 (the finished rows stay); SIGINT or SIGTERM: one line naming
+the runs kept, exit 130 (the same command resumes). DIR/run.yaml records the command, git
+commit, dirty flag and package versions of the latest invocation.
 """
 import sys
 from pathlib import Path
 
-from dps_common.cli import OneLineParser, UsageError, command_line, interrupt_on_signals
+from dps_common import provenance
+from dps_common.cli import UsageError, command_line, interrupt_on_signals, repo_dir
 
 from dps_studies import campaign_report
+from dps_studies.campaign_args import build_parser
 from dps_studies.campaign import NAME, RowStore, run_campaign
 from dps_studies.campaign_file import CampaignError, load_campaign
 from dps_studies.runner import ClusterError, TaskError
@@ -21,26 +22,22 @@ from dps_studies.runner import ClusterError, TaskError
 def main(argv=None):
     """Command line (see the module docstring); exit 2 with one line on bad input."""
     interrupt_on_signals()   # Ctrl-C / kill -INT / kill: also when started in the background
-    ap = OneLineParser(prog=NAME, description=__doc__.splitlines()[0])
-    ap.add_argument("file")
-    ap.add_argument("--out", required=True)
-    ap.add_argument("--workers", default="2")
-    ap.add_argument("--scheduler")
-    ap.add_argument("--serial", action="store_true")
-    ap.add_argument("--no-analysis", action="store_true", dest="no_analysis")
+    argv = sys.argv[1:] if argv is None else list(argv)
     out = None
     try:
-        args = ap.parse_args(sys.argv[1:] if argv is None else argv)
+        args = build_parser().parse_args(argv)
         if not args.workers.isdigit() or int(args.workers) < 1:
             raise UsageError(f"--workers '{args.workers}': must be an integer >= 1")
         if args.serial and args.scheduler:
             raise UsageError("--serial and --scheduler exclude each other")
         campaign = load_campaign(args.file)
-        out = Path(args.out)
+        out = Path(args.out) if args.out else \
+            repo_dir() / "runs" / f"campaign_{Path(args.file).stem}"
         if out.exists() and not out.is_dir():
             raise UsageError(f"--out '{out}' is not a directory")
         out.mkdir(parents=True, exist_ok=True)
         command = command_line("scripts/campaign.sh", argv)
+        provenance.write_record(out, command)
         total, computed = run_campaign(campaign, out, int(args.workers), args.scheduler,
                                        args.serial, command)
         print(f"{NAME}: {total} runs in {out / 'rows'} ({computed} computed now)", flush=True)

@@ -1,15 +1,11 @@
 """Capability of a thruster layout: its attainable force set and the worst single failure.
 
-    python -m dps_studies.capability [--thrusters FILE] [--out FILE.md] [--simulate]
-                                   [--controller rafc] [--seed 0]
-    python -m dps_studies.capability --level1 --out DIR [--thrusters FILE] [--direction-step 10]
-                                   [--no-wave-drift]
-    python -m dps_studies.capability --level3 --out DIR [--controller rafc] [--step-deg 10]
-                                   [--duration S] [--workers N] [--thrusters FILE]
-                                   [--wave-drift] [--slow-drift] [--realisations N]
-                                   [--observer]
+    scripts/capability.sh [--out DIR] ...             (DIR/thrusters_capability.md)
+    scripts/capability.sh --level1 [--out DIR] ...    (DIR/level1.json, level1.png)
+    scripts/capability.sh --level3 [--out DIR] ...    (DIR/level3.json, level3.md, *.png)
 
-(scripts/capability.sh writes docs/thrusters_capability.md with it.) Pure core: numpy,
+(options: dps_studies.capability_args; docs/thrusters_capability.md is made with
+``scripts/capability.sh --out docs``.) Pure core: numpy,
 scipy's linear programming (HiGHS); no ROS.
 
 - Attainable set: every tau = B T with each thrust within its limits (azimuths: at their
@@ -54,7 +50,8 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from dps_common.cli import OneLineParser, UsageError, command_line, interrupt_on_signals
+from dps_common import provenance
+from dps_common.cli import UsageError, command_line, interrupt_on_signals, repo_dir
 from dps_common.faults import Fault
 from dps_common.marine import DOFS
 from dps_common.thrusters import load_layout
@@ -73,6 +70,7 @@ from dps_loop.scenario import scenario
 from dps_sim.environment import EnvironmentConfig
 from dps_sim.seastate import mean_load
 
+from dps_studies.capability_args import REPORT, build_parser
 from dps_studies.dnv_capability import level1, plot_level1
 from dps_studies.dnv_level3 import (
     DEFAULT_DURATION_S,
@@ -112,9 +110,13 @@ def report(layout_file=None, simulate=False, controller="rafc", seed=0, command=
     sc = scenario(3, thrusters_file=layout_file or "")
     eta = np.array([0.0, 0.0, sc.path[0, 3]])
     load = mean_load(sc.environment, eta)
+    rec = provenance.record(command)
+    dirty = " (with uncommitted changes)" if rec["git"]["dirty"] else ""
     lines = [f"# Thruster capability: {lay.name}", "",
              f"Generated {time.strftime('%Y-%m-%d')} on {platform.node()} "
-             f"({platform.machine()}, Python {platform.python_version()}) by `{command}`.",
+             f"({platform.machine()}, Python {platform.python_version()}) by `{command}` at "
+             f"commit {rec['git']['commit']}{dirty}; versions: "
+             f"{', '.join(f'{k} {v}' for k, v in rec['versions'].items())}.",
              f"Layout file: `{Path(lay.source).name}`. Method: dps_studies/capability.py "
              "(linear programs, scipy HiGHS).", "",
              "## Thrusters", "", "| # | name | type | x (m) | y (m) | T_max (kN) |",
@@ -178,49 +180,7 @@ def report(layout_file=None, simulate=False, controller="rafc", seed=0, command=
 def main(argv=None):
     """Command line (see the module docstring); bad input: one line, exit 2."""
     interrupt_on_signals()   # Ctrl-C / kill -INT / kill: also when started in the background
-    ap = OneLineParser(prog="capability", description=__doc__.splitlines()[0])
-    ap.add_argument("--thrusters", default=None, help="layout YAML (default: Northern Clipper)")
-    ap.add_argument("--out", help="the report's FILE.md (default: stdout); --level1, "
-                                  "--level3: the output DIR")
-    ap.add_argument("--simulate", action="store_true",
-                    help="report: also run case 3 in memory with each thruster failing and "
-                         "rank the failures by the deviation they cause")
-    ap.add_argument("--controller", default=None,
-                    help="--simulate, --level3: the controller (default rafc)")
-    ap.add_argument("--seed", type=int, default=None,
-                    help="--simulate: the seed of the seas (default 0; Level 3 takes "
-                         "--realisations instead)")
-    ap.add_argument("--level1", action="store_true",
-                    help="DNV-ST-0111 Level 1 capability to --out DIR (level1.json/.png)")
-    ap.add_argument("--direction-step", type=float, default=None,
-                    help="--level1: direction step, deg (default 10, as Level 1 prescribes)")
-    ap.add_argument("--no-wave-drift", action="store_true",
-                    help="--level1: leave the mean wave drift out of the loads (wind and "
-                         "current only)")
-    ap.add_argument("--level3", action="store_true",
-                    help="DNV-ST-0111 Level 3 (time domain) to --out DIR (level3.json/.png)")
-    ap.add_argument("--step-deg", default=None,
-                    help="--level3: direction step, deg (a multiple of 10 dividing 360)")
-    ap.add_argument("--duration", default=None,
-                    help="--level3: run length, s (default 900: a third settling, then the "
-                         "evaluation window)")
-    ap.add_argument("--workers", default=None,
-                    help="--level3: Dask LocalCluster workers (default 2)")
-    ap.add_argument("--wave-drift", action="store_true",
-                    help="--level3: simulate the mean wave drift too (EnvironmentConfig."
-                         "wave_drift_enabled; Level 1 there then includes it)")
-    ap.add_argument("--slow-drift", action="store_true",
-                    help="--level3: simulate the slowly varying wave drift (Newman's "
-                         "approximation within each wave direction, its mean the mean "
-                         "drift; EnvironmentConfig.wave_drift_slowly_varying; implies "
-                         "--wave-drift)")
-    ap.add_argument("--observer", action="store_true",
-                    help="--level3: the controller on the wave-filtering observer (sensors "
-                         "and observer, tuned to each condition's sea) instead of the true "
-                         "state")
-    ap.add_argument("--realisations", default=None,
-                    help="--level3: wave realisations per condition (seeds 0..N-1), held "
-                         "when all are held (default 1)")
+    ap = build_parser()
     try:
         args = _check_mode_options(ap.parse_args(argv))
     except UsageError as exc:
@@ -229,9 +189,14 @@ def main(argv=None):
     command = command_line("scripts/capability.sh", argv)
     if args.level3:
         return _main_level3(args, command)
+    if args.level1:
+        return _main_level1(args, command)
+    out = Path(args.out) if args.out else None
+    if out is not None and (out.suffix == ".md" or out.is_file()):
+        print(f"capability: --out {args.out}: a directory is expected (it gets {REPORT})",
+              file=sys.stderr)
+        return 2
     try:
-        if args.level1:
-            return _main_level1(args, command)
         text = report(args.thrusters, args.simulate, args.controller, args.seed, command)
     except ValueError as exc:
         print(f"capability: {' '.join(str(exc).split())}", file=sys.stderr)
@@ -239,12 +204,22 @@ def main(argv=None):
     except KeyboardInterrupt:
         print("capability: interrupted; nothing written", file=sys.stderr)
         return 130
-    if args.out:
-        Path(args.out).write_text(text)
-        print(f"capability: wrote {args.out}")
-    else:
+    if out is None:
         print(text)
+        return 0
+    out.mkdir(parents=True, exist_ok=True)
+    (out / REPORT).write_text(text)
+    print(f"capability: wrote {out / REPORT}")
     return 0
+
+
+def _generated(command, layout, **extra):
+    """Return the ``generated`` entry of level1.json / level3.json (where it comes from)."""
+    rec = provenance.record(command)
+    return {"date": time.strftime("%Y-%m-%d"), "machine": platform.node(),
+            "arch": platform.machine(), **extra, "python": platform.python_version(),
+            "command": command, "layout_file": Path(layout.source).name,
+            "git": rec["git"], "versions": rec["versions"]}
 
 
 #: Options that only some modes take: (option, attribute, modes, default); given in another
@@ -278,6 +253,8 @@ def _check_mode_options(args):
             setattr(args, attr, default)
         elif mode not in modes:
             raise UsageError(f"{option}: only with {' or '.join('--' + m for m in modes)}")
+    if args.out is None and mode in ("level1", "level3"):
+        args.out = str(repo_dir() / "runs" / f"capability_{mode}")
     return args
 
 
@@ -296,10 +273,7 @@ def _main_level1(args, command):
     except ValueError as exc:
         print(f"capability: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
-    result["generated"] = {"date": time.strftime("%Y-%m-%d"), "machine": platform.node(),
-                           "arch": platform.machine(), "python": platform.python_version(),
-                           "command": command,
-                           "layout_file": Path(lay.source).name}
+    result["generated"] = _generated(command, lay)
     out.mkdir(parents=True, exist_ok=True)
     (out / "level1.json").write_text(json.dumps(result, indent=1) + "\n")
     plot_level1(result, out / "level1.png")
@@ -367,10 +341,7 @@ def _main_level3(args, command):
               "(the same command resumes)", file=sys.stderr)
         return 130
     lay = load_layout(args.thrusters)
-    result["generated"] = {"date": time.strftime("%Y-%m-%d"), "machine": platform.node(),
-                           "arch": platform.machine(), "cpus": os.cpu_count(),
-                           "python": platform.python_version(), "command": command,
-                           "layout_file": Path(lay.source).name}
+    result["generated"] = _generated(command, lay, cpus=os.cpu_count())
     (out / "level3.json").write_text(json.dumps(result, indent=1) + "\n")
     (out / "level3.md").write_text(level3_markdown(result))
     plot_level3(result, out / "level3.png")

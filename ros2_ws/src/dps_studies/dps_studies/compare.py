@@ -1,33 +1,27 @@
 """compare: every controller on identical seas, our numbers beside the paper's tables.
 
-    python -m dps_studies.compare --case 1|2|3 --seeds 3 --out DIR [--core] [--raw-steps]
-                                [--controllers ...] [--steps N] [--runs DIR ...]
-
-Default: collect the metrics.json of finished ROS runs (scripts/compare.sh starts them with
-scripts/run_case.sh, one per controller and seed, all recorded) given with --runs.
---core: run the in-memory closed loop instead (dps_loop.core.run_core, batched over
-the seeds; a recorded lockstep run scores identically, tests/test_pipeline.py checks it).
---raw-steps: the paper's mode, the controllers follow the raw waypoint steps instead of
-the reference model (waypoint_node raw_steps:=true for ROS runs).
---observer on|both (core; scripts/compare.sh --observer on|both for ROS runs): the
-controllers on sensors and the wave-filtering observer ("<controller>+observer"), with
-"both" also on the true state, and DIR/table.json "observer": thrust variation and
-estimation errors, paired per seed against the same controller on the true state.
-Writes DIR/table.md, DIR/table.json (means, spreads, rankings and the paired statistics
-under "paired"), DIR/overlay.png (seed 0 of each controller), DIR/gains.png (disturbance
-L2 gains) and DIR/paired.png (paired differences of the paper's metrics).
-Case 3 (single-failure station keeping with thrusters): table.md/table.json hold the
-failure and thruster metrics per controller (CASE3_KEYS) and their paired statistics
+The tables of a comparison (scripts/compare.sh runs it: dps_tools.compare_runs):
+``core_results`` runs the in-memory closed loop (dps_loop.core.run_core, batched over the
+seeds; a recorded lockstep run scores identically, tests/test_pipeline.py checks it);
+``ros_results`` collects the metrics.json of finished ROS runs (run_case, one per controller
+and seed); ``write_outputs`` writes DIR/table.md, DIR/table.json (means, spreads, rankings
+and the paired statistics under "paired"), DIR/overlay.png (seed 0 of each controller),
+DIR/gains.png (disturbance L2 gains) and DIR/paired.png (paired differences of the paper's
+metrics). Raw steps: the paper's mode, the controllers follow the raw waypoint steps instead
+of the reference model (waypoint_node raw_steps:=true for ROS runs). Observer "on"|"both":
+the controllers on sensors and the wave-filtering observer ("<controller>+observer"), with
+"both" also on the true state, and table.json "observer": thrust variation and estimation
+errors, paired per seed against the same controller on the true state. Case 3
+(single-failure station keeping with thrusters): table.md/table.json hold the failure and
+thruster metrics per controller (CASE3_KEYS) and their paired statistics
 (dps_eval.metrics.paired_differences), and overlay.png.
 """
 import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
-from dps_common.cli import OneLineParser, UsageError, interrupt_on_signals, positive_number
-from dps_control.controllers import CONTROLLERS
+from dps_common.cli import UsageError, positive_number
 from dps_eval import plots
 from dps_eval.metrics import LABELS, _ci_cell, _ordered, comparison_table, paired_differences
 from dps_eval.observer_compare import observer_comparison
@@ -168,67 +162,3 @@ def horizon_steps(steps, duration, case=1):
     if steps is not None:
         raise UsageError("--steps and --duration: give one")
     return scenario(case, duration_s=positive_number(duration, "--duration")).n_steps
-
-
-def main(argv=None):
-    """Command line (see the module docstring); exit code 2 with one line on bad input."""
-    interrupt_on_signals()   # Ctrl-C / kill -INT / kill: also when started in the background
-    ap = OneLineParser(prog="compare", description=__doc__.splitlines()[0])
-    ap.add_argument("--case", type=int, choices=(1, 2, 3), default=1)
-    ap.add_argument("--seeds", type=int, default=1)
-    ap.add_argument("--controllers", nargs="+", default=list(CONTROLLERS))
-    ap.add_argument("--core", action="store_true")
-    ap.add_argument("--raw-steps", action="store_true", dest="raw_steps",
-                    help="the paper's raw waypoint steps instead of the reference model")
-    ap.add_argument("--steps", type=int, help="core: simulate only this many steps")
-    ap.add_argument("--duration", help="core: simulate only this many seconds (the steps of "
-                                       "the case's dt)")
-    ap.add_argument("--observer", choices=("off", "on", "both"), default="off",
-                    help="core: the controllers on sensors and observer (on), on the true "
-                         "state (off) or both, paired")
-    ap.add_argument("--runs", nargs="*", default=[])
-    ap.add_argument("--out")
-    ap.add_argument("--check", action="store_true",
-                    help="only check the arguments (scripts/compare.sh before its runs)")
-    try:
-        args = ap.parse_args(argv)
-        args.steps = horizon_steps(args.steps, args.duration, args.case)
-    except UsageError as exc:
-        print(f"compare: {exc}", file=sys.stderr)
-        return 2
-    bad = [c for c in args.controllers if c not in CONTROLLERS]
-    problem = (f"--controllers '{bad[0]}': must be one of {', '.join(CONTROLLERS)}" if bad
-               else f"--seeds {args.seeds}: must be >= 1" if args.seeds < 1
-               else f"--steps {args.steps}: must be >= 1"
-               if args.steps is not None and args.steps < 1
-               else "--out DIR is required" if not (args.out or args.check) else None)
-    if problem:
-        print(f"compare: {problem}", file=sys.stderr)
-        return 2
-    if args.check:
-        return 0
-    if not (args.core or args.runs):
-        print("compare: give --runs DIR ... or --core", file=sys.stderr)
-        return 2
-    try:
-        if args.core:
-            results, traces = core_results(args.case, args.controllers,
-                                           list(range(args.seeds)), args.steps,
-                                           args.raw_steps, args.observer)
-        else:
-            results, traces = ros_results(args.runs, args.raw_steps)
-        print(write_outputs(results, traces, args.case, Path(args.out), args.raw_steps))
-    except (OSError, ValueError, KeyError) as exc:
-        if args.core and not isinstance(exc, OSError):
-            raise
-        print(f"compare: {' '.join(str(exc).split())}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"compare: interrupted; the tables in {args.out} are not (completely) written; "
-              "recorded runs are kept where they are", file=sys.stderr)
-        return 130
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

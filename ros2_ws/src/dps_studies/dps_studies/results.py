@@ -1,23 +1,20 @@
 """results: regenerate docs/results.md, every measured table and figure the README quotes.
 
-    python -m dps_studies.results --out docs/results.md [--seeds N] [--controllers ...]
-                                [--cases 1 2] [--steps N | --duration S] [--jobs J]
-                                [--command TEXT]
+``scripts/results.sh [--out DIR] ...`` (options: dps_studies.results_args) runs, for every
+case (1, 2) and reference mode (the reference model, and the paper's raw waypoint steps),
+the in-memory closed loop of every controller on identical seas (seeds 0 .. N-1;
+dps_studies.compare.core_results, which scores exactly as a recorded ROS lockstep run does)
+and writes:
 
-(scripts/results.sh is the one command; it bootstraps the machine and passes --command.)
-For every case (1, 2) and reference mode (the reference model, and the paper's raw waypoint
-steps) it runs the in-memory closed loop of every controller on identical seas (seeds
-0 .. N-1; dps_studies.compare.core_results, which scores exactly as a recorded ROS lockstep run
-does) and writes:
+- ``DIR/results.md``: provenance (date, machine, command, git commit, package versions,
+  wall time), the definitions, a summary of which paper rankings reproduce (paired 95 % t
+  intervals excluding zero), the response times of both reference modes beside Tables 4
+  and 6, and per case and mode the comparison table with its paired statistics
+  (dps_eval.metrics.comparison_table);
+- ``DIR/results/<case>_<mode>/``: table.md, table.json, overlay.png, gains.png, paired.png.
 
-- ``<out>``: provenance (date, machine, command, git commit, wall time), the definitions,
-  a summary of which paper rankings reproduce (paired 95 % t intervals excluding zero), the
-  response times of both reference modes beside Tables 4 and 6, and per case and mode the
-  comparison table with its paired statistics (dps_eval.metrics.comparison_table);
-- ``<out stem>/<case>_<mode>/``: table.md, table.json, overlay.png, gains.png, paired.png.
-
-``--cache DIR`` (scripts/results.sh uses runs/results_cache) keeps every finished job of a
-unchanged sources, so a long generation that is interrupted resumes where it stopped.
+The cache (runs/results_cache by default) keeps every finished job of unchanged sources,
+so a long generation that is interrupted resumes where it stopped.
 
 Nothing in it is typed by hand: rerun the command to refresh it.
 """
@@ -33,14 +30,13 @@ import time
 from pathlib import Path
 
 from dps_common.cli import (
-    OneLineParser,
     UsageError,
     command_line,
     interrupt_on_signals,
     repo_dir,
     worker_ignores_signals,
 )
-from dps_common.provenance import git_commit, machine
+from dps_common.provenance import git_commit, machine, versions
 from dps_control.controllers import CONTROLLERS
 from dps_eval.metrics import (
     LABELS,
@@ -50,7 +46,9 @@ from dps_eval.metrics import (
 from dps_loop.scenario import scenario
 
 from dps_studies.compare import core_results, horizon_steps, write_outputs
+from dps_studies.results_args import build_parser
 
+PAGE = "results.md"             # the page --out DIR gets (its tables in DIR/results/)
 MODES = ("model", "raw_steps")
 _MODE_TITLE = {"model": "reference model", "raw_steps": "raw waypoint steps (paper mode)"}
 _RANKED = ("response_time_s", "fluctuation_m", "overshoot_m", "overshoot_waypoint_m")
@@ -210,6 +208,7 @@ def write_results(out: Path, runs, walls, *, cases, controllers, seeds, steps, c
         f"- Machine: {machine_line}",
         f"- Command: `{command}`",
         f"- Git commit: {commit}",
+        f"- Versions: {', '.join(f'{k} {v}' for k, v in versions().items())}",
         f"- Wall time: {wall_s:.0f} s for this command; each section gives the simulation "
         f"wall time of its jobs (a job reused from the cache keeps the time it took)",
         f"- Runs: in-memory closed loop (`dps_loop.core.run_core`, bit-identical to a "
@@ -233,46 +232,52 @@ def write_results(out: Path, runs, walls, *, cases, controllers, seeds, steps, c
     return text
 
 
+def _options(argv):
+    """Parse and check the command line; the namespace (UsageError: one line)."""
+    args = build_parser().parse_args(argv)
+    args.steps = horizon_steps(args.steps, args.duration)
+    args.controllers = " ".join(args.controllers or CONTROLLERS).split()
+    cases = " ".join(args.cases or ["1 2"]).split()
+    bad = [c for c in args.controllers if c not in CONTROLLERS]
+    if bad:
+        raise UsageError(f"--controllers {' '.join(bad)}: unknown "
+                         f"(expected {', '.join(CONTROLLERS)})")
+    if not args.controllers:
+        raise UsageError("--controllers '': give at least one controller")
+    if not cases or any(c not in ("1", "2") for c in cases):
+        raise UsageError(f"--cases {' '.join(cases) or repr('')}: each must be 1 or 2")
+    args.cases = [int(c) for c in cases]
+    if args.seeds < 2:
+        raise UsageError(f"--seeds {args.seeds}: need at least 2 for paired intervals")
+    if args.steps is not None and args.steps < 1:
+        raise UsageError(f"--steps {args.steps}: must be >= 1")
+    if args.jobs < 1:
+        raise UsageError(f"--jobs {args.jobs}: must be >= 1")
+    if args.no_cache and args.cache:
+        raise UsageError("--cache and --no-cache: give one")
+    out = Path(args.out) if args.out else repo_dir() / "docs"
+    if out.suffix == ".md" or out.is_file():
+        raise UsageError(f"--out '{args.out}': a directory is expected (it gets {PAGE} and "
+                         f"{Path(PAGE).stem}/)")
+    args.page = out.resolve() / PAGE
+    args.cache = None if args.no_cache else (args.cache or
+                                             str(repo_dir() / "runs" / "results_cache"))
+    return args
+
+
 def main(argv=None):
     """Command line (see the module docstring); exit code 2 with one line on bad input."""
     interrupt_on_signals()   # Ctrl-C / kill -INT / kill: also when started in the background
-    ap = OneLineParser(prog="results", description=__doc__.splitlines()[0])
-    ap.add_argument("--out", required=True, help="the results page, e.g. docs/results.md")
-    ap.add_argument("--seeds", type=int, default=10)
-    ap.add_argument("--controllers", nargs="+", default=list(CONTROLLERS))
-    ap.add_argument("--cases", nargs="+", type=int, default=[1, 2])
-    ap.add_argument("--steps", type=int, help="simulate only this many steps per run")
-    ap.add_argument("--duration", help="simulate only this many seconds per run (the steps "
-                                       "of the cases' dt)")
-    ap.add_argument("--jobs", type=int, default=1, help="worker processes")
-    ap.add_argument("--command", help="the command line to record (default: this one)")
-    ap.add_argument("--cache", help="directory of finished jobs to reuse (same sources)")
+    argv = sys.argv[1:] if argv is None else list(argv)
     try:
-        args = ap.parse_args(argv)
-        args.steps = horizon_steps(args.steps, args.duration)
+        args = _options(argv)
     except UsageError as exc:
         print(f"results: {exc}", file=sys.stderr)
         return 2
-    bad = [c for c in args.controllers if c not in CONTROLLERS]
-    problems = []
-    if bad:
-        problems.append(f"--controllers {' '.join(bad)}: unknown "
-                        f"(expected {', '.join(CONTROLLERS)})")
-    if args.seeds < 2:
-        problems.append(f"--seeds {args.seeds}: need at least 2 for paired intervals")
-    if any(c not in (1, 2) for c in args.cases):
-        problems.append(f"--cases {args.cases}: each must be 1 or 2")
-    if args.steps is not None and args.steps < 1:
-        problems.append(f"--steps {args.steps}: must be >= 1")
-    if args.jobs < 1:
-        problems.append(f"--jobs {args.jobs}: must be >= 1")
-    if problems:
-        print(f"results: {problems[0]}", file=sys.stderr)
-        return 2
-    out = Path(args.out).resolve()
+    out = args.page
     commit, code = git_commit(repo_dir())
     started = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M")
-    command = args.command or command_line("python -m dps_studies.results", argv)
+    command = command_line("scripts/results.sh", argv)
     seeds = list(range(args.seeds))
     t0 = time.perf_counter()
     try:
@@ -280,7 +285,7 @@ def main(argv=None):
                               args.cache, code)
     except KeyboardInterrupt:
         kept = (f"the finished simulations are kept in {args.cache} (the same command "
-                "resumes)" if args.cache and code else "nothing kept (no --cache, or "
+                "resumes)" if args.cache and code else "nothing kept (no cache, or "
                 "uncommitted sources)")
         print(f"results: interrupted; {out} not written, {kept}", file=sys.stderr)
         return 130

@@ -192,6 +192,8 @@ class RecorderNode(SuiteNode):
     """Record suite topics into a bag (see the module docstring)."""
 
     executor_kind = "single"  # its callbacks drain subscriptions with take_message
+    SETTINGS = ((RecorderSettings, ""),)
+    EXTRA_PARAMETERS = ("topics", "custom_data")
 
     def __init__(self, events_executor=False, **node_kwargs):
         """Declare the settings, subscribe, open the bag (``events_executor``: see Executors)."""
@@ -204,6 +206,7 @@ class RecorderNode(SuiteNode):
         values = {k: getattr(settings, k) for k in vars(settings)}
         topics = self._declare_topics()
         custom_data = self._declare_custom_data()
+        self.check_overrides()     # before the bag directory is created
         output = values["output"].strip()
         if not output:
             raise ParameterError("parameter 'output' is required (the bag directory to create)")

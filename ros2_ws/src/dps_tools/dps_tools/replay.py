@@ -34,10 +34,11 @@ import sys
 import time
 
 from dps_bag import BagError, one_line, open_bag, resolve_topic
-from dps_common.cli import OneLineParser, UsageError, interrupt_on_signals
+from dps_common.cli import UsageError, interrupt_on_signals
 from dps_common.topics import SUITE_TOPICS, message_class, publisher_qos
 
 from dps_tools.recorder_node import suite_key
+from dps_tools.replay_args import build_parser
 
 NAME = "replay"
 ACK_TIMEOUT_S = 120.0   # longest wait at the end for subscribers to acknowledge everything
@@ -45,19 +46,7 @@ ACK_TIMEOUT_S = 120.0   # longest wait at the end for subscribers to acknowledge
 
 def parse_args(argv):
     """Parse the replay options (UsageError with one line for a bad value)."""
-    parser = OneLineParser(prog=NAME, description="Republish a recorded bag with its timing.")
-    parser.add_argument("bag", help="rosbag2 bag directory or .mcap file")
-    parser.add_argument("--rate", type=float, default=1.0, help="playback speed factor (> 0)")
-    parser.add_argument("--clock", action="store_true", help="publish /clock from recorded times")
-    parser.add_argument("--topics", nargs="+", metavar="T", help="replay only these topics")
-    parser.add_argument("--loop", action="store_true", help="start over at the end")
-    parser.add_argument("--start-offset", type=float, default=0.0, metavar="S",
-                        help="skip the first S seconds of the bag")
-    parser.add_argument("--wait-subscribers", type=int, default=0, metavar="N",
-                        help="wait for N subscribers on every publisher before publishing")
-    parser.add_argument("--wait-timeout", type=float, default=10.0, metavar="S",
-                        help="longest wait for subscribers (s)")
-    args = parser.parse_args(argv)
+    args = build_parser().parse_args(argv)
     if not math.isfinite(args.rate) or args.rate <= 0:
         raise UsageError(f"--rate {args.rate:g}: must be a finite number > 0")
     if not math.isfinite(args.start_offset) or args.start_offset < 0:

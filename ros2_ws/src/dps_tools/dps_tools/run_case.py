@@ -50,7 +50,7 @@ from pathlib import Path
 
 from dps_common import faults as faultlib
 from dps_common import stamps
-from dps_common.cli import OneLineParser, UsageError, positive_number, repo_dir
+from dps_common.cli import UsageError, command_line, positive_number, repo_dir
 from dps_common.faults import after_end, format_fault
 from dps_common.sensing import SENSORS
 from dps_common.thrusters import load_layout
@@ -60,10 +60,13 @@ from dps_control.paths import case_duration
 from dps_eval import score
 from dps_loop.scenario import scenario
 
+from dps_tools import run_record
+from dps_tools.run_case_args import EXTERNAL, build_parser
+from dps_tools.run_check import check_run
+
 NAME = "run_case"
 POLL_S = 0.2          # supervisor loop period (wall time)
 READY_TIMEOUT_S = 120.0
-EXTERNAL = "external"         # --controller: the user's own node, started by the user
 EXTERNAL_TIMEOUT_S = 600.0    # how long the run waits for it to publish tau (wall time)
 TAU_TOPIC = "/tau"
 STOP_GRACE_S = 15.0   # after SIGINT, before SIGKILL
@@ -72,36 +75,7 @@ END_GRACE_S = 60.0    # a node ended cleanly: how long the plant may take to end
 
 def parse_args(argv):
     """Command line -> namespace; UsageError (one line) on bad input."""
-    ap = OneLineParser(prog=NAME, description=__doc__.splitlines()[0])
-    ap.add_argument("--case", default="1")
-    ap.add_argument("--controller", default="rafc")
-    ap.add_argument("--seed", default="0")
-    ap.add_argument("--out")
-    ap.add_argument("--realtime", nargs="?", const="1.0", default=None, metavar="FACTOR")
-    ap.add_argument("--duration")
-    ap.add_argument("--params")
-    ap.add_argument("--raw-steps", action="store_true",
-                    help="the paper's mode: raw waypoint steps, no reference filter")
-    ap.add_argument("--composed", action="store_true",
-                    help="every node in one process and one executor")
-    ap.add_argument("--fail-at", help="case 3: time of the thruster failure (s)")
-    ap.add_argument("--thrusters", nargs="?", const="", metavar="FILE",
-                    help="thrusters and thrust allocation in the loop (case 3 always has "
-                         "them); FILE: another thruster layout YAML")
-    ap.add_argument("--faults", metavar="SPECS",
-                    help="the run's faults, ';'-separated dps_common.faults strings, e.g. "
-                         "'time_s=600 thruster=4 mode=zero; time_s=900 until_s=960 "
-                         "sensor=gnss mode=dropout' ('' = none); case 3: instead of its "
-                         "worst-thruster failure")
-    ap.add_argument("--uncertainty", help="model uncertainty u (default: the case's)")
-    ap.add_argument("--observer", action="store_true",
-                    help="sensors (sensor_node) and observer (observer_node) in the loop: "
-                         "the controller runs on state_estimate")
-    ap.add_argument("--lean", action="store_true",
-                    help="without the standard-message mirrors odom and tau_wrench (neither "
-                         "published nor recorded): fewer messages per step, the same "
-                         "trajectories and metrics")
-    args = ap.parse_args(argv)
+    args = build_parser().parse_args(argv)
     if args.case not in ("1", "2", "3"):
         raise UsageError(f"--case '{args.case}': must be 1, 2 or 3")
     args.case = int(args.case)
@@ -376,7 +350,8 @@ class Supervisor:
         log = self.out / "logs" / f"{label}.log"
         with open(log, "wb") as handle:
             proc = subprocess.Popen(cmd, stdout=handle, stderr=subprocess.STDOUT,
-                                    stdin=subprocess.DEVNULL)
+                                    stdin=subprocess.DEVNULL,
+                                    env=run_record.node_environment(self.out))
         self.procs.append((label, node_names, proc, log))
 
     def recorder_takes_tau(self):
@@ -550,29 +525,44 @@ class Supervisor:
 
 
 def _score(args, out, wall, partial):
-    """Score the bag into out/ (metrics.json, metrics.md, figures); print the table."""
+    """Score the bag into out/ (metrics.json, metrics.md, figures); print the table.
+
+    A run too short for any waypoint step to be scored prints why instead (one line).
+    """
     try:
-        _, table = score.score_bag(out / "bag", out, args.case, args.controller, args.seed,
-                                   wall_time_s=round(wall, 3), partial=partial,
-                                   thrusters_file=args.thrusters)
+        metrics, table = score.score_bag(out / "bag", out, args.case, args.controller,
+                                         args.seed, wall_time_s=round(wall, 3),
+                                         partial=partial, thrusters_file=args.thrusters)
     except (ValueError, OSError) as exc:
         print(f"{NAME}: cannot score the run: {' '.join(str(exc).split())}", file=sys.stderr)
         return False
-    print(table, flush=True)
+    print(f"{NAME}: {table}" if metrics["unscored"] else table, flush=True)
     return True
 
 
-def run(args):
-    """Run one case; the exit code (0, 1, 130)."""
-    mode = f"realtime x{args.rate:g}" if args.rate else "lockstep"
+def _run_dir(args, command):
+    """Check the run's parameters, create its directory and run.yaml; return the directory.
+
+    Everything is checked before anything is created: a refused run leaves nothing behind.
+    """
     name = f"case{args.case}_{args.controller}_seed{args.seed}"
-    repo = repo_dir()
     stamp = time.strftime("%Y%m%d-%H%M%S")
-    out = Path(args.out) if args.out else repo / "runs" / f"{name}_{stamp}"
+    out = Path(args.out) if args.out else repo_dir() / "runs" / f"{name}_{stamp}"
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise UsageError(f"--out '{out}' exists and is not empty; choose another directory")
+    notes = check_run(node_commands(args, out.resolve()), args.params)
     (out / "logs").mkdir(parents=True, exist_ok=True)
     out = out.resolve()
+    run_record.start(out, command)
+    for note in notes:
+        print(f"{NAME}: {note}", flush=True)
+    return out
+
+
+def run(args, command="scripts/run_case.sh"):
+    """Run one case; the exit code (0, 1, 130). ``command``: the one run.yaml records."""
+    mode = f"realtime x{args.rate:g}" if args.rate else "lockstep"
+    out = _run_dir(args, command)
     print(f"{NAME}: case {args.case}, controller {args.controller}, seed {args.seed}, {mode}"
           f"{', raw waypoint steps' if args.raw_steps else ''}"
           f"{', composed (one process)' if args.composed else ''}"
@@ -623,6 +613,9 @@ def run(args):
         sup.close_ros()
         sup.stop_all(wait_first=5.0 if sup.interrupted else 0.0)
     wall = time.monotonic() - t0
+    outcome = ("interrupted" if sup.interrupted and failure is None else
+               f"failed: {failure}" if failure is not None else "finished")
+    run_record.finish(out, [name for _, name, _ in node_commands(args, out)], outcome)
     if failure is None and not sup.interrupted:
         print(f"{NAME}: simulation done in {wall:.3f} s wall; scoring", flush=True)
         ok = _score(args, out, wall, partial=False)
@@ -641,8 +634,9 @@ def run(args):
 def main(argv=None):
     """Entry point (scripts/run_case.sh)."""
     try:
-        args = parse_args(sys.argv[1:] if argv is None else argv)
-        return run(args)
+        argv = sys.argv[1:] if argv is None else list(argv)
+        args = parse_args(argv)
+        return run(args, command_line("scripts/run_case.sh", argv))
     except UsageError as exc:
         print(f"run_case.sh: {exc}", file=sys.stderr)
         return 2
