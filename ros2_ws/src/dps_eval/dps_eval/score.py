@@ -1,14 +1,15 @@
 """score: metrics (spec section 6) and figures of a recorded run.
 
-    score BAG [--out DIR] [--case 1|2|3] [--controller NAME] [--seed N] [--wall-time S]
-              [--partial] [--no-plots] [--thrusters FILE]
+    score BAG [OPTIONS]       (the options: dps_eval.score_args)
 
 Writes DIR/metrics.json, DIR/metrics.md (beside the paper's column for the controller) and
 the figures pose.png, xy.png, tau.png, adaptive.png, steps.png (DIR defaults to the bag's
 parent). With environment/force in the bag, metrics.json has the disturbance L2 gain.
 The path (raw waypoints) comes from the bag's `path` topic; case, controller and seed from
-the options, else from the bag's metadata (custom_data), else from controller/status.
-Bad input (missing/truncated bag, missing topics) gives one line and exit code 2.
+the bag's metadata (custom_data), else from controller/status, else from the options (an
+option that contradicts the bag is refused). A run too short for any waypoint step to be
+scored gets ``unscored`` (why, one line) in metrics.json and instead of the table. Bad
+input (missing/truncated bag, missing topics) gives one line and exit code 2.
 """
 import json
 import sys

@@ -1,10 +1,6 @@
 """run_case: one case study through ROS 2, recorded, scored and plotted (scripts/run_case.sh).
 
-    run_case [--case 1|2|3] [--controller rafc|afc|fuzzy|mcf|pid|external] [--seed N]
-             [--out DIR]
-             [--realtime [FACTOR]] [--duration S] [--params FILE] [--raw-steps] [--composed]
-             [--uncertainty U] [--observer] [--thrusters [FILE]] [--faults SPECS]
-             [--fail-at S] [--lean]
+    run_case [OPTIONS]        (the options: dps_tools.run_case_args)
 
 Starts recorder_node, the controller, waypoint_node and plant_node as separate processes
 (no ros2 launch), each logging to DIR/logs/<name>.log. Readiness comes from the ROS graph:
