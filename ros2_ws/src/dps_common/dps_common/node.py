@@ -18,13 +18,14 @@ executor, as ROS 2 composition does: when the first node ends (normally or not),
 node is asked to stop and the process ends once all have.
 
 A bad parameter raises ``dps_common.params.ParameterError`` from the constructor (exit 2).
-Nothing given is silently ignored: once a node is constructed, an override (``-p``, a
-params file's section of the node) naming no parameter it declared is refused in one line
-naming the closest valid name (exit 2); names from a wildcard section (``/**``) that the node
-lacks are left to the other nodes and logged. A list mixing integers and floats
-(``M:=[1.0,0,...]``, which rcl refuses) is taken as a list of floats. With the environment
-variable DPS_PARAMETERS_DIR set (run_case sets it), every node writes its effective
-parameters to DIR/<node>.yaml once constructed (run_case gathers them into run.yaml).
+Nothing given is silently ignored: once a node has declared its parameters (at its first
+publisher or subscription), an override (``-p``, a params file's section of the node)
+naming none of them is refused in one line naming the closest valid name (exit 2); names
+from a wildcard section (``/**``) that the node lacks are left to the other nodes, logged.
+A list mixing integers and floats (``M:=[1.0,0,...]``, which rcl refuses) is taken as a
+list of floats. With the environment variable DPS_PARAMETERS_DIR set (run_case sets it),
+every node writes its effective parameters to DIR/<node>.yaml once constructed (run_case
+gathers them into run.yaml).
 ``SETTINGS`` / ``EXTRA_PARAMETERS`` of a node class name what it declares, so that
 ``parameter_names()`` tells a supervisor the valid names before any node starts.
 """
@@ -330,15 +331,15 @@ def _init(argv):
     without ``:=`` is one line (rcl would log an error of its own before raising).
     """
     global _global_argv
-    _, files = overrides.ros_arguments(argv)
+    rules, files = overrides.ros_arguments(argv)
     for f in files:
         try:
             overrides.load_params_file(f)
         except overrides.OverrideError as exc:
             return f"--params-file {exc}"
-    for i, a in enumerate(argv):
-        if a in ("-p", "--param") and i + 1 < len(argv) and ":=" not in argv[i + 1]:
-            return f"-p '{argv[i + 1]}': expected NAME:=VALUE"
+    for name, value in rules:
+        if value is None:
+            return f"-p '{name}': expected NAME:=VALUE"
     _global_argv = overrides.float_lists(argv, _FLOAT_LISTS_DIR)
     try:
         rclpy.init(args=_global_argv)
@@ -376,8 +377,8 @@ def run_nodes(factories, name, args=None, kind=None):
             node = make()
             if not isinstance(node, SuiteNode):
                 raise TypeError(f"{type(node).__name__} is not a SuiteNode")
+            node.check_overrides()      # a node without publishers: not checked yet
             nodes.append(node)
-            node.check_overrides()
             node.record_parameters()
         who = name
         if kind is None and any(n.executor_kind == "single" for n in nodes):

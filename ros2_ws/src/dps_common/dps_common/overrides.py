@@ -51,7 +51,7 @@ def ros_arguments(argv):
     """Return ([(name, value text)] of the -p rules, [params file paths]) of ``argv``.
 
     Only what follows ``--ros-args`` (up to ``--``) counts; a node-prefixed rule
-    (``-p node:name:=value``) keeps its plain name.
+    (``-p node:name:=value``) keeps its plain name; a rule without ``:=`` has value None.
     """
     rules, files, inside, i = [], [], False, 0
     argv = list(argv)
@@ -64,8 +64,8 @@ def ros_arguments(argv):
         elif inside and a in _WITH_VALUE and i + 1 < len(argv):
             i += 1
             if a in ("-p", "--param"):
-                name, _, value = argv[i].partition(":=")
-                rules.append((name.rpartition(":")[2], value))
+                name, sep, value = argv[i].partition(":=")
+                rules.append((name.rpartition(":")[2], value if sep else None))
             elif a == "--params-file":
                 files.append(argv[i])
         i += 1
