@@ -1,11 +1,11 @@
-"""Tests of dps_eval.metrics (spec section 6) and dps_eval.plots on hand-made trajectories."""
+"""Tests of dps_eval.metrics (spec section 6) and dps_eval.comparison on hand-made runs."""
 import json
 import math
 
 import numpy as np
 import pytest
+from dps_eval import comparison as C
 from dps_eval import metrics as M
-from dps_eval import plots as P
 
 DT = 0.1
 TC = 5.0  # first-order time constant, s
@@ -151,7 +151,7 @@ def test_settled_offset_is_charged_only_by_the_waypoint_overshoot():
     assert res["overshoot_m"]["max"] == pytest.approx(0.0, abs=1e-9)
     # the comparison shows the run's largest offset, not the mean that cancels it
     assert M.compared_values(res)["settled_offset_m"] == pytest.approx(0.3, abs=1e-6)
-    md, data = M.comparison_table({"fuzzy": [res]}, case=1)
+    md, data = C.comparison_table({"fuzzy": [res]}, case=1)
     s = data["controllers"]["fuzzy"]["metrics"]["settled_offset_m"]
     assert s["mean"] == pytest.approx(0.3, abs=1e-6)
     assert "Largest settled offset, signed (m)" in md
@@ -299,7 +299,7 @@ def test_comparison_table_paired_verdicts_and_gains():
     load = [1.0e5, 2.0e5, 3.0e6]
     results = {"fuzzy": [_scored_run(0.1, 0.4 + 0.05 * i, i, load) for i in range(3)],
                "rafc": [_scored_run(0.01 * i, 0.2 + 0.04 * i, i, load) for i in range(3)]}
-    md, data = M.comparison_table(results, case=1, reference="raw waypoint steps")
+    md, data = C.comparison_table(results, case=1, reference="raw waypoint steps")
     json.dumps(data, allow_nan=False)
     assert list(data["controllers"]) == ["rafc", "fuzzy"]          # the paper's order
     assert data["reference"] == "raw waypoint steps" and "raw waypoint steps" in md
@@ -335,7 +335,7 @@ def test_markdown_table_has_ours_and_paper():
 def test_comparison_table_spread_and_paper():
     results = {"rafc": [_scored_run(overshoot=0.2), _scored_run(overshoot=0.4)],
                "pid": [_scored_run(overshoot=0.6)]}
-    md, data = M.comparison_table(results, case=1)
+    md, data = C.comparison_table(results, case=1)
     json.dumps(data, allow_nan=False)
     ov = data["controllers"]["rafc"]["metrics"]["overshoot_m"]
     assert ov["mean"] == pytest.approx(0.15, abs=1e-4)   # (0.1 + 0.2) / 2
@@ -353,11 +353,11 @@ def test_comparison_table_spread_and_paper():
     pairs = [(r["a"], r["b"]) for r in data["paired"]["metrics"]["overshoot_m"]]
     assert pairs == [("rafc", "pid")]
     assert "Paired differences" in md and "| rafc - pid |" in md
-    md2, data2 = M.comparison_table(results, case="case2")
+    md2, data2 = C.comparison_table(results, case="case2")
     assert data2["controllers"]["rafc"]["metrics"]["overshoot_m"]["paper"] is None
     assert "| 20 |" in next(line for line in md2.splitlines() if line.startswith("| rafc"))
     with pytest.raises(ValueError, match="^case:"):
-        M.comparison_table(results, case=3)
+        C.comparison_table(results, case=3)
 
 
 # ----------------------------------------------------------------------------- disturbance
@@ -458,114 +458,3 @@ def test_plant_disturbance_is_the_load_in_the_equation_of_motion():
         rhs = tau[b] + d[b]
         assert np.all(np.abs(lhs - rhs) <= 1e-3 * np.abs(rhs) + 1.0), (lhs, rhs)
         assert np.all(np.abs(loads["current"][b]) > 1e3)   # the current is really there
-
-
-# ----------------------------------------------------------------------------- paired
-T975 = {2: 4.302652729911275, 4: 2.7764451051977987}  # Student t 0.975 quantiles (tables)
-
-
-def _fake(values, key="overshoot_m", seeds=None):
-    seeds = range(len(values)) if seeds is None else seeds
-    return [{"seed": s, key: {"mean": v}} for s, v in zip(seeds, values)]
-
-
-def _pair(paired, key, a, b):
-    rows = [r for r in paired["metrics"][key] if (r["a"], r["b"]) == (a, b)]
-    assert len(rows) == 1, rows
-    return rows[0]
-
-
-def test_paired_differences_t_interval_and_verdicts():
-    rafc = [0.10, 0.11, 0.09, 0.12, 0.10]
-    afc = [0.20, 0.21, 0.21, 0.19, 0.20]
-    mcf = [0.30, 0.33, 0.29, 0.31, 0.30]
-    fuzzy = [0.25, 0.24, 0.26, 0.25, 0.22]          # better than mcf: the paper says worse
-    pid = [0.11, 0.09, 0.12, 0.10, 0.13]
-    results = {"fuzzy": _fake(fuzzy), "pid": _fake(pid), "mcf": _fake(mcf),
-               # afc given in another order: pairing goes by seed, not by position
-               "afc": _fake(afc[::-1], seeds=[4, 3, 2, 1, 0]), "rafc": _fake(rafc)}
-    p = M.paired_differences(results, case=1)
-    assert "Student t" in p["method"] and p["level"] == 0.95
-    r = _pair(p, "overshoot_m", "rafc", "afc")
-    diffs = np.array(rafc) - np.array(afc)
-    half = T975[4] * diffs.std(ddof=1) / math.sqrt(5)
-    assert r["n"] == 5 and r["seeds"] == [0, 1, 2, 3, 4]
-    assert r["mean"] == pytest.approx(diffs.mean())
-    assert r["ci"] == pytest.approx([diffs.mean() - half, diffs.mean() + half], rel=1e-9)
-    assert r["paper_diff"] == pytest.approx(0.22 - 0.25)
-    assert (r["agree"], r["a_better"], r["verdict"]) == (5, 5, "reproduces")
-    r = _pair(p, "overshoot_m", "mcf", "fuzzy")    # mcf worse on every seed; paper: better
-    assert r["ci"][0] > 0 and r["agree"] == 0 and r["verdict"] == "reversed"
-    r = _pair(p, "overshoot_m", "rafc", "pid")     # noise around zero; PID is not ranked
-    assert r["ci"][0] < 0 < r["ci"][1] and "verdict" not in r and "paper_diff" not in r
-    # the waypoint variant is held against the same paper column; seeds without a value
-    # and fewer than 2 seeds are handled
-    results = {"rafc": _fake([0.1, 0.2, 0.4], "overshoot_waypoint_m"),
-               "afc": _fake([0.2, 0.2, 0.3], "overshoot_waypoint_m")}
-    r = _pair(M.paired_differences(results, case=1), "overshoot_waypoint_m", "rafc", "afc")
-    d = np.array([-0.1, 0.0, 0.1])
-    assert r["ci"] == pytest.approx([d.mean() - T975[2] * d.std(ddof=1) / math.sqrt(3),
-                                     d.mean() + T975[2] * d.std(ddof=1) / math.sqrt(3)])
-    assert r["verdict"] == "not shown" and r["agree"] == 1 and r["a_better"] == 1
-    one = M.paired_differences({"rafc": _fake([0.1]), "afc": _fake([0.2])}, case=1)
-    r = _pair(one, "overshoot_m", "rafc", "afc")
-    assert r["ci"] is None and r["verdict"] == "not shown (n = 1)"
-    # case 2 has no RAFC overshoot in the paper
-    r = _pair(M.paired_differences({"rafc": _fake(rafc), "afc": _fake(afc)}, case=2),
-              "overshoot_m", "rafc", "afc")
-    assert r["paper_diff"] is None and r["verdict"] == "paper: no value"
-    with pytest.raises(ValueError, match="^level"):
-        M.paired_differences(results, case=1, level=1.5)
-
-
-def _png_ok(p):
-    data = open(p, "rb").read()
-    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
-
-
-def test_plots_write_pngs(tmp_path):
-    t, eta, path = make_run(ROWS, T_END)
-    eta_d = eta.copy()
-    n = t.size
-    tau_max = np.array([2.268e6, 2.272e6, 3.674e6])
-    tau = np.clip(np.sin(t[:, None] / 30.0 + np.arange(3)) * tau_max * 1.3, -tau_max, tau_max)
-    th = np.outer(np.sin(t / 100.0), tau_max)
-    outs = [
-        P.plot_pose(t, eta, eta_d, path, tmp_path / "pose.png"),
-        P.plot_pose(t, eta, None, path, tmp_path / "pose_nod.png"),
-        P.plot_xy(eta, eta_d, path, tmp_path / "sub" / "xy.png"),
-        P.plot_pose(t, eta, None, path, tmp_path / "pose_fail.png", failure_s=400.0),
-        P.plot_xy(eta, None, path, tmp_path / "xy_fail.png", footprint=(0.0, 0.0, 5.0),
-                  failure_index=n // 2),
-        P.plot_tau(t, tau, tau_max, tmp_path / "tau.png"),
-        P.plot_adaptive(t, th - tau_max, th + tau_max, np.abs(th) * 5, (-4 * tau_max, 4 * tau_max),
-                        tmp_path / "adapt.png"),
-        P.plot_adaptive(t, th - tau_max, th + tau_max, np.abs(th) * 5,
-                        out=tmp_path / "adapt_nob.png"),
-        P.plot_overlay({"rafc": (t, eta), "pid": (t[: n // 2], eta[: n // 2] + 0.5)}, path,
-                       tmp_path / "overlay.png"),
-    ]
-    res = _scored_run(offset=0.05, overshoot=0.3, seed=0, load=[1.0e5, 2.0e5, 3.0e6])
-    md, data = M.comparison_table({"rafc": [res, res], "afc": [res, res]}, case=1)
-    outs += [P.plot_steps(res["per_step"], tmp_path / "steps.png"),
-             P.plot_paired(data["paired"], ["overshoot_m", "disturbance_gain_sway"],
-                           ["overshoot", "sway gain"], tmp_path / "paired.png",
-                           {"disturbance_gain_sway": 1e6}),
-             P.plot_gains(data, tmp_path / "gains.png")]
-    for p in outs:
-        _png_ok(p)
-    with pytest.raises(ValueError, match="^per_step"):
-        P.plot_steps([], tmp_path / "none.png")
-    with pytest.raises(ValueError, match="^eta"):
-        P.plot_pose(t, eta[:-1], None, path, tmp_path / "bad.png")
-
-
-def test_plot_heading_is_continuous_across_180():
-    t = np.arange(0.0, 100.0, DT)
-    path = np.array([[0.0, 0, 0, math.radians(179.0)], [50.0, 0, 0, math.radians(-179.0)]])
-    psi = M.wrap_angle(math.radians(179.0) + math.radians(3.0) * np.sin(t / 5.0))
-    shown = P._heading_deg(psi, t, path)
-    assert np.max(np.abs(np.diff(shown))) < 1.0
-    assert shown[0] == pytest.approx(179.0)
-    _, wv = P._waypoint_steps(path, t[-1])
-    assert np.degrees(wv[:, 2]) == pytest.approx([179.0, 181.0, 181.0])

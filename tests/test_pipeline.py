@@ -53,8 +53,8 @@ def _published(out):
 
 def test_run_case_outputs_and_progress(short_run):
     out, res = short_run
-    for name in ("metrics.json", "metrics.md", "pose.png", "xy.png", "tau.png", "adaptive.png",
-                 "bag/metadata.yaml"):
+    for name in ("metrics.json", "metrics.md", "pose.png", "error.png", "xy.png", "tau.png",
+                 "adaptive.png", "steps.png", "bag/metadata.yaml"):
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
     assert "%" in res.stdout and "ETA" in res.stdout, "progress with percent and ETA"
     assert "| paper |" in res.stdout, "metrics printed beside the paper's column"

@@ -123,12 +123,17 @@ def test_the_summary_names_each_reproduced_ranking_in_the_papers_direction():
     rafc - afc pair reads "afc < rafc"; rafc - fuzzy (21 against 24 s) reads "rafc < fuzzy".
     """
     from dps_studies.results import _verdict_summary
-    rows = [{"a": "rafc", "b": "afc", "paper_diff": 1.0, "verdict": "reproduces"},
-            {"a": "rafc", "b": "fuzzy", "paper_diff": -3.0, "verdict": "reproduces"},
-            {"a": "afc", "b": "fuzzy", "paper_diff": -4.0, "verdict": "reversed"},
-            {"a": "mcf", "b": "fuzzy", "paper_diff": -2.0, "verdict": "not shown (n = 2)"}]
-    empty = {"a": "rafc", "b": "afc", "paper_diff": -0.1, "verdict": "not shown (n = 2)"}
+
+    def row(a, b, pd, verdict, unadjusted=None):
+        return {"a": a, "b": b, "paper_diff": pd, "verdict": verdict,
+                "verdict_unadjusted": unadjusted or verdict}
+    rows = [row("rafc", "afc", 1.0, "reproduces"), row("rafc", "fuzzy", -3.0, "reproduces"),
+            row("afc", "fuzzy", -4.0, "reversed"), row("mcf", "fuzzy", -2.0, "not shown"),
+            # reproduced by its own interval only, not after the Holm adjustment
+            row("mcf", "afc", 2.0, "not shown", "reproduces")]
+    empty = row("rafc", "afc", -0.1, "not shown (n = 1)")
     metrics = {k: [empty] for k in ("fluctuation_m", "overshoot_m", "overshoot_waypoint_m")}
     tables = {(1, "model"): {"paired": {"metrics": {"response_time_s": rows, **metrics}}}}
     (line,) = [ln for ln in _verdict_summary(tables) if "| Response time (s) |" in ln]
-    assert line.endswith("| 2 | 1 | 1 | afc < rafc, rafc < fuzzy |"), line
+    assert line.endswith("| 2 | 2 | 1 | 3 | afc < rafc, rafc < fuzzy; unadjusted only: "
+                         "afc < mcf |"), line

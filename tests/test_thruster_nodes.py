@@ -90,7 +90,8 @@ def test_case3_metrics_and_plots(case3_run):
     th = m["thrusters"]
     assert len(th["utilisation"]["per_thruster"]) == 6 and th["power_proxy"] > 0
     assert th["thrust_variation_N"]["total"] > 0
-    for name in ("thrusters.png", "allocation.png", "pose.png", "metrics.md"):
+    for name in ("thrusters.png", "allocation.png", "pose.png", "error.png", "xy.png",
+                 "metrics.md"):
         assert (case3_run / name).stat().st_size > 0, name
     assert "failed thruster" in (case3_run / "metrics.md").read_text()
 

@@ -1,8 +1,10 @@
 """Scoring of one dynamic-positioning run (spec section 6, Tables 4 and 6 of the paper).
 
-Pure core: numpy (and scipy's Student-t quantile), no rclpy. Everything works on plain
-arrays so the same code scores the in-memory closed loop (``dps_loop.core.run_core``) and a
-replayed bag (``score.py``).
+Pure core: numpy, no rclpy. Everything works on plain arrays so the same code scores the
+in-memory closed loop (``dps_loop.core.run_core``) and a replayed bag (``score.py``). It
+also holds what the comparisons share: the paper's tables, the compared value of each run
+(``compared_values``) and the number format; the paired statistics are in dps_eval.paired,
+the comparison tables in dps_eval.comparison.
 
 Definitions (authoritative text: ../shared/design/rafc-spec.md section 6, beside the
 checkout). For every waypoint step k >= 1 and every earth axis a in {x, y} with
@@ -75,9 +77,6 @@ __all__ = [
     "compute_metrics",
     "disturbance_gain",
     "markdown_table",
-    "comparison_table",
-    "paired_differences",
-    "paired_markdown",
     "wrap_angle",
     "compared_values",
 ]
@@ -499,256 +498,10 @@ def _case_key(case) -> str:
     raise ValueError(f"case: expected 1, 2, 'case1' or 'case2', got {case!r}")
 
 
-def _spread(values: Sequence[float | None]) -> dict[str, Any]:
-    vals = np.array([v for v in values if v is not None], dtype=float)
-    if vals.size == 0:
-        return {"mean": None, "std": None, "min": None, "max": None, "n": 0}
-    std = float(np.std(vals, ddof=1)) if vals.size > 1 else 0.0
-    return {"mean": float(vals.mean()), "std": std, "min": float(vals.min()),
-            "max": float(vals.max()), "n": int(vals.size)}
-
-
 def _ordered(names) -> list[str]:
     """Order controller names as PAPER_ORDER, any others after them in the given order."""
     names = [str(n) for n in names]
     return [n for n in PAPER_ORDER if n in names] + [n for n in names if n not in PAPER_ORDER]
-
-
-def _by_seed(runs: Sequence[Mapping[str, Any]], get) -> dict:
-    """Return {seed: value} of one controller's runs.
-
-    Keyed by list position where seeds are missing or repeated; runs whose value is None are
-    left out.
-    """
-    seeds = [m.get("seed") for m in runs]
-    if any(s is None for s in seeds) or len(set(seeds)) != len(seeds):
-        seeds = list(range(len(runs)))
-    return {s: get(m) for s, m in zip(seeds, runs) if get(m) is not None}
-
-
-def _t_quantile(p: float, df: int) -> float:
-    from scipy.stats import t as student_t
-    return float(student_t.ppf(p, df))
-
-
-def _verdict(paper_diff, ci, n):
-    if paper_diff is None:
-        return "paper: no value"
-    if paper_diff == 0:
-        return "paper: tie"
-    if ci is None:
-        return f"not shown (n = {n})"
-    lo, hi = ci
-    if lo > 0 or hi < 0:
-        return "reproduces" if (lo > 0) == (paper_diff > 0) else "reversed"
-    return "not shown"
-
-
-def paired_differences(results: Mapping[str, Sequence[Mapping[str, Any]]], case=None,
-                       level: float = 0.95, getters=None) -> dict[str, Any]:
-    """Paired differences between controllers over the same seeds (same seas).
-
-    For every quantity of PAIRED_KEYS (lower is better for each) and every pair (a, b) of
-    the controllers in ``results`` (a before b in PAPER_ORDER), the per-seed differences
-    ``a - b`` over the seeds both have: their mean, sample std, a two-sided ``level``
-    Student-t confidence interval (df = n - 1; None for n < 2), ``a_better`` (seeds with
-    a - b < 0) and, where the paper ranks both (``case`` given and both have a paper value
-    for the quantity), ``paper_diff`` (paper a - paper b), ``agree`` (seeds whose difference
-    has the paper's sign) and ``verdict``: "reproduces" (the interval excludes zero and has
-    the paper's sign), "reversed" (it excludes zero with the opposite sign), "not shown"
-    (it contains zero), "not shown (n = 1)", "paper: tie" or "paper: no value".
-    ``getters`` ({key: metrics -> value}, lower is better) replaces PAIRED_KEYS (case 3:
-    dps_studies.compare.CASE3_KEYS).
-    """
-    if not 0.0 < float(level) < 1.0:
-        raise ValueError(f"level: must be in (0, 1), got {level!r}")
-    paper_case = PAPER_TABLES[_case_key(case)] if case is not None else {}
-    names = _ordered(results)
-    out: dict[str, Any] = {
-        "method": f"paired Student t, two-sided {100 * level:g} % interval, df = n - 1",
-        "level": float(level),
-        "difference": "a - b per seed over the seeds both controllers ran (same seas); "
-                      "lower is better for every quantity, so a - b < 0 means a is better",
-        "metrics": {},
-    }
-    for key in (PAIRED_KEYS if getters is None else tuple(getters)):
-        get = _GETTERS[key] if getters is None else getters[key]
-        values = {c: _by_seed(results[c], get) for c in names}
-        rows = []
-        for i, a in enumerate(names):
-            for b in names[i + 1:]:
-                common = [s for s in values[a] if s in values[b]]
-                diffs = np.array([values[a][s] - values[b][s] for s in common], dtype=float)
-                n = int(diffs.size)
-                row: dict[str, Any] = {"a": a, "b": b, "n": n, "seeds": common,
-                                       "mean": float(diffs.mean()) if n else None,
-                                       "std": float(np.std(diffs, ddof=1)) if n > 1 else None,
-                                       "ci": None, "a_better": int(np.sum(diffs < 0))}
-                if n > 1:
-                    half = _t_quantile(0.5 + level / 2.0, n - 1) * row["std"] / math.sqrt(n)
-                    row["ci"] = [row["mean"] - half, row["mean"] + half]
-                pk = _PAPER_KEY.get(key)
-                if pk is not None and a in paper_case and b in paper_case:
-                    pa, pb = paper_case[a].get(pk), paper_case[b].get(pk)
-                    pd = None if pa is None or pb is None else float(pa - pb)
-                    row["paper_diff"] = pd
-                    row["agree"] = (None if not pd else int(np.sum(np.sign(diffs) ==
-                                                                    np.sign(pd))))
-                    row["verdict"] = _verdict(pd, row["ci"], n)
-                rows.append(row)
-        out["metrics"][key] = rows
-    return out
-
-
-def _ci_cell(key, row, count_key="a_better"):
-    if row["mean"] is None:
-        return "-"
-    cell = _show(key, row["mean"])
-    if row["ci"] is not None:
-        cell += f" [{_show(key, row['ci'][0])}, {_show(key, row['ci'][1])}]"
-    return cell + f" ({row[count_key]}/{row['n']})"
-
-
-def paired_markdown(paired: Mapping[str, Any]) -> str:
-    """Format the paired statistics of ``paired_differences`` as two markdown tables.
-
-    The paper's rankings with verdicts, then the project's other quantities for every pair.
-    """
-    level = 100 * paired.get("level", 0.95)
-    lines = [f"Paired differences a - b over the same seeds: mean [{level:g} % Student-t "
-             "interval] (seeds agreeing / seeds). A ranking of the paper **reproduces** only "
-             "where the interval excludes zero with the paper's sign; \"not shown\" where it "
-             "contains zero; \"reversed\" where it excludes zero with the opposite sign.", "",
-             "| Quantity | a - b | ours a - b [CI] (seeds with the paper's sign / n) | "
-             "paper a - b | verdict |", "|---|---|---|---|---|"]
-    tally = {}
-    for key in ("response_time_s", "fluctuation_m", "overshoot_m", "overshoot_waypoint_m"):
-        for row in paired["metrics"].get(key, []):
-            if "verdict" not in row:
-                continue
-            pd = row.get("paper_diff")
-            cell = _ci_cell(key, row, "agree") if row.get("agree") is not None else \
-                _ci_cell(key, row)
-            lines.append(f"| {LABELS[key]} | {row['a']} - {row['b']} | {cell} | "
-                         f"{_fmt(pd, 0 if key == 'response_time_s' else 2)} | "
-                         f"{row['verdict']} |")
-            tally.setdefault(key, []).append(row["verdict"])
-    lines.append("")
-    for key, verdicts in tally.items():
-        ranked = [v for v in verdicts if not v.startswith("paper:")]
-        lines.append(f"- {LABELS[key]}: {verdicts.count('reproduces')} of {len(ranked)} "
-                     f"ranked pairs reproduce, {verdicts.count('reversed')} reversed, "
-                     f"{sum(v.startswith('not shown') for v in ranked)} not shown")
-    others = [k for k in PAIRED_KEYS if k not in _PAPER_KEY]
-    lines += ["", "Other quantities (no paper value): mean a - b [interval] (seeds where a is "
-              "better / n).", "",
-              "| a - b | " + " | ".join(LABELS.get(k, "Yaw RMS (deg)") for k in others) + " |",
-              "|" + "---|" * (len(others) + 1)]
-    first = paired["metrics"].get(others[0], [])
-    for i, row0 in enumerate(first):
-        cells = [_ci_cell(k, paired["metrics"][k][i]) for k in others]
-        lines.append(f"| {row0['a']} - {row0['b']} | " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
-
-
-def comparison_table(results: Mapping[str, Sequence[Mapping[str, Any]]], case,
-                     reference: str | None = None) -> tuple[str, dict]:
-    """Compare controllers over seeds beside the paper's values.
-
-    ``results`` maps controller name -> list of ``compute_metrics``/``score_arrays`` dicts
-    (one per seed, with ``seed`` for the pairing). For each quantity the per-run value is
-    the run's mean over step-axis pairs (yaw: the run's RMS; gains: the run's gain); the
-    tables give mean +- std [min, max] over seeds (sample std, 0 for a single seed) and the
-    paper's number for the case (``-`` where the paper has none, e.g. PID). ``reference``
-    names the reference mode for the title. Returns (markdown, json-able dict) with a
-    ranking (best first) of ours and the paper's per ranked metric and, under ``paired``,
-    the paired statistics (``paired_differences``).
-    """
-    ck = _case_key(case)
-    paper_case = PAPER_TABLES[ck]
-    if not results:
-        raise ValueError("results: empty (no controllers)")
-    data: dict[str, Any] = {"case": ck, "reference": reference, "controllers": {},
-                            "ranking": {}}
-    for name in _ordered(results):
-        runs = list(results[name])
-        if not runs:
-            raise ValueError(f"results[{name!r}]: no runs")
-        paper = paper_case.get(str(name).lower(), {})
-        entry = {"n_seeds": len(runs), "metrics": {}}
-        for key, get in _COMPARE:
-            s = _spread([get(m) for m in runs])
-            s["paper"] = paper.get(_PAPER_KEY[key]) if key in _PAPER_KEY else None
-            entry["metrics"][key] = s
-        sats = [m.get("saturation_fraction") for m in runs
-                if m.get("saturation_fraction") is not None]
-        entry["saturation_fraction_mean"] = (
-            [float(v) for v in np.mean(np.array(sats, dtype=float), axis=0)] if sats else None)
-        data["controllers"][str(name)] = entry
-    data["disturbance_gain_units"] = dict(GAIN_UNITS)
-    data["disturbance_gain_definition"] = GAIN_DEFINITION
-
-    for key in _PAPER_KEY:
-        ours = [(c, e["metrics"][key]["mean"]) for c, e in data["controllers"].items()
-                if e["metrics"][key]["mean"] is not None]
-        theirs = [(c, e["metrics"][key]["paper"]) for c, e in data["controllers"].items()
-                  if e["metrics"][key]["paper"] is not None]
-        data["ranking"][key] = {"ours": [c for c, _ in sorted(ours, key=lambda p: p[1])],
-                                "paper": [c for c, _ in sorted(theirs, key=lambda p: p[1])]}
-    data["paired"] = paired_differences(results, ck)
-
-    def cell(key, s):
-        if s["mean"] is None:
-            return "-"
-        return (f"{_show(key, s['mean'])} +- {_show(key, s['std'])} "
-                f"[{_show(key, s['min'])}, {_show(key, s['max'])}]")
-
-    title = {"case1": "Case 1 (paper Table 4)", "case2": "Case 2 (paper Table 6)"}[ck]
-    if reference:
-        title += f", {reference}"
-    main = [("response_time_s", True), ("fluctuation_m", True), ("overshoot_m", False),
-            ("overshoot_waypoint_m", True), ("settled_offset_m", False),
-            ("steady_state_error_m", False), ("yaw_rms_deg", False)]
-    head = ["Controller", "seeds"]
-    for key, with_paper in main:
-        head.append("Largest settled offset, signed (m)" if key == "settled_offset_m"
-                    else LABELS[key])
-        if with_paper:
-            head.append("paper overshoot" if key == "overshoot_waypoint_m" else "paper")
-    lines = [f"**{title}**: ours = mean +- std [min, max] over seeds of each run's mean over "
-             "step-axis pairs (settled offset: of each run's largest, > 0 beyond the "
-             "waypoint); paper = published value (the paper does not define its "
-             "overshoot: it stands beside the waypoint variant).", "",
-             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for name, entry in data["controllers"].items():
-        row = [name, str(entry["n_seeds"])]
-        for key, with_paper in main:
-            s = entry["metrics"][key]
-            row.append(cell(key, s))
-            if with_paper:
-                row.append(_fmt(s["paper"], 0 if key == "response_time_s" else 2))
-        lines.append("| " + " | ".join(row) + " |")
-    lines += ["", "Disturbance attenuation: empirical L2 gain from the applied load d to the "
-              "body-frame error over the settled windows (definition in docs/results.md), "
-              "mean +- std [min, max] over seeds; saturated time per DOF (mean over seeds).",
-              "", "| Controller | " + " | ".join(LABELS[f"disturbance_gain_{d}"] for d in DOFS)
-              + " | Saturated X / Y / N |", "|---|---|---|---|---|"]
-    for name, entry in data["controllers"].items():
-        sat = entry["saturation_fraction_mean"]
-        sat_s = "-" if sat is None else " / ".join(f"{100 * f:.2f} %" for f in sat)
-        lines.append(f"| {name} | " + " | ".join(
-            cell(f"disturbance_gain_{d}", entry["metrics"][f"disturbance_gain_{d}"])
-            for d in DOFS) + f" | {sat_s} |")
-    lines.append("")
-    for key in _PAPER_KEY:
-        r = data["ranking"][key]
-        lines.append(f"- {LABELS[key]} ranking of the means, best first: ours "
-                     f"{', '.join(r['ours']) or '-'}; paper {', '.join(r['paper']) or '-'}")
-    if ck == "case2":
-        lines.append("- The paper's Table 6 has no RAFC overshoot "
-                     "(its text implies about 0.20 m).")
-    lines += ["", paired_markdown(data["paired"])]
-    return "\n".join(lines), data
 
 
 def compared_values(metrics: Mapping[str, Any]) -> dict[str, Any]:

@@ -2,14 +2,13 @@
 
 ``observer_comparison(results)``: for compare's results holding "<c>" and "<c>+observer"
 runs on the same seeds, the per-seed difference observer - true of every case metric of
-OBSERVER_KEYS (mean, 95 % Student-t interval), the thrust-variation factor and the
-observer's estimation errors, as markdown and as a mapping.
+OBSERVER_KEYS (mean, 95 % Student-t interval and p-value of dps_eval.stats.paired_t), the
+thrust-variation factor and the observer's estimation errors, as markdown and as a mapping.
 """
-import math
-
 import numpy as np
 
-from dps_eval.metrics import _t_quantile, compared_values
+from dps_eval.metrics import compared_values
+from dps_eval.stats import paired_t
 
 #: case metrics compared between a controller on the true state and on the observer
 OBSERVER_KEYS = ("response_time_s", "fluctuation_m", "overshoot_m", "overshoot_waypoint_m",
@@ -18,18 +17,6 @@ OBSERVER_KEYS = ("response_time_s", "fluctuation_m", "overshoot_m", "overshoot_w
 
 #: signed metrics (a run's largest settled offset can be near zero or negative): no relative change
 SIGNED_KEYS = ("settled_offset_m",)
-
-
-def _interval(values, level=0.95):
-    """Mean, sample std and two-sided Student-t interval of paired values (None for n < 2)."""
-    v = np.asarray(values, dtype=float)
-    n = int(v.size)
-    row = {"n": n, "mean": float(v.mean()) if n else None,
-           "std": float(v.std(ddof=1)) if n > 1 else None, "ci": None}
-    if n > 1:
-        half = _t_quantile(0.5 + level / 2.0, n - 1) * row["std"] / math.sqrt(n)
-        row["ci"] = [row["mean"] - half, row["mean"] + half]
-    return row
 
 
 def observer_comparison(results):
@@ -62,7 +49,7 @@ def observer_comparison(results):
             pairs = [(a, b) for a, b in pairs if a is not None and b is not None]
             if not pairs:
                 continue
-            diff = _interval([b - a for a, b in pairs])
+            diff = paired_t([b - a for a, b in pairs])
             ref = float(np.mean([a for a, _ in pairs]))
             diff["true_mean"] = ref
             diff["observer_mean"] = float(np.mean([b for _, b in pairs]))
@@ -74,7 +61,7 @@ def observer_comparison(results):
                  / obs_by[s]["thrust_variation"]["sum_abs_dtau"][i] for s in seeds
                  if "thrust_variation" in true_by[s] and "thrust_variation" in obs_by[s]]
             if f:
-                row["thrust_variation_factor"][dof] = _interval(f)
+                row["thrust_variation_factor"][dof] = paired_t(f)
         for key in ("position_m", "heading_deg", "u_m_s", "v_m_s", "r_deg_s"):
             vals = [obs_by[s]["estimation"]["whole_run"][key] for s in seeds
                     if "estimation" in obs_by[s]]

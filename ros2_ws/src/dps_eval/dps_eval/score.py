@@ -4,8 +4,9 @@
               [--partial] [--no-plots] [--thrusters FILE]
 
 Writes DIR/metrics.json, DIR/metrics.md (beside the paper's column for the controller) and
-the figures pose.png, xy.png, tau.png, adaptive.png, steps.png (DIR defaults to the bag's
-parent). With environment/force in the bag, metrics.json has the disturbance L2 gain.
+the figures pose.png, error.png, xy.png, tau.png, adaptive.png, steps.png (DIR defaults to
+the bag's parent), each titled with case, controller and seed. With environment/force in
+the bag, metrics.json has the disturbance L2 gain.
 The path (raw waypoints) comes from the bag's `path` topic; case, controller and seed from
 the options, else from the bag's metadata (custom_data), else from controller/status.
 Bad input (missing/truncated bag, missing topics) gives one line and exit code 2.
@@ -31,7 +32,12 @@ from dps_eval.estimation import (
     observer_run,
 )
 from dps_eval.metrics import METRIC_KEYS, PAPER_TABLES, compute_metrics, markdown_table
-from dps_eval.station import core_station_metrics, held_pose, station_metrics
+from dps_eval.station import (
+    FOOTPRINT_RADIUS_M,
+    core_station_metrics,
+    held_pose,
+    station_metrics,
+)
 
 REQUIRED = ("state", "tau", "path")
 OPTIONAL = ("reference", "controller/status", "environment/force")  # figures, L2 gain
@@ -250,8 +256,7 @@ def score_bag(bag, out_dir=None, case=None, controller=None, seed=None, wall_tim
     out = Path(out_dir) if out_dir else Path(bag).resolve().parent
     out.mkdir(parents=True, exist_ok=True)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, allow_nan=False) + "\n")
-    title = f"case {case}, {controller}, seed {seed}" + (" (partial run)" if partial else "")
-    table = metrics_markdown(metrics, title, paper)
+    table = metrics_markdown(metrics, run_label(metrics), paper)
     (out / "metrics.md").write_text(table + "\n")
     if plots:
         write_plots(run, out, metrics)
@@ -294,41 +299,72 @@ def failure_table(metrics):
     return "\n".join(rows)
 
 
+def run_label(info):
+    """Title of a run's table and figures: "case 1, rafc, seed 0" (metrics or custom_data).
+
+    ", raw waypoint steps" is added for the paper's mode, " (partial run)" for a partial
+    run; a missing field reads "?".
+    """
+    def field(key):
+        v = info.get(key)
+        return "?" if v is None or v == "" else v
+    text = f"case {field('case')}, {field('controller')}, seed {field('seed')}"
+    if info.get("reference") == "raw_steps":
+        text += ", raw waypoint steps"
+    return text + (" (partial run)" if info.get("partial") else "")
+
+
+def _footprint(path, metrics):
+    """(radius for xy.png, radius for error.png or None) of a run.
+
+    The radius its station keeping was scored against (metrics ``failure``), else
+    dps_eval.station.FOOTPRINT_RADIUS_M; error.png marks it for station keeping only (a
+    thruster run or a single-waypoint path).
+    """
+    scored = ((metrics.get("failure") or {}).get("time_outside_m") or {}).get("radius_m")
+    radius = FOOTPRINT_RADIUS_M if scored is None else scored
+    keeping = scored is not None or len(np.asarray(path)) == 1
+    return radius, (radius if keeping else None)
+
+
 def write_plots(run, out, metrics=None):
-    """Write pose.png, xy.png, tau.png, adaptive.png (with status) and steps.png.
+    """Write pose.png, error.png, xy.png, tau.png, adaptive.png (with status), steps.png.
 
     steps.png shows the scored steps: overshoot against the settled value and the waypoint,
-    settled offset.
+    settled offset; thruster runs add thrusters.png and allocation.png, observer runs
+    estimate.png. Every title names case, controller and seed (``run_label``).
     """
+    metrics = metrics or {}
     t, eta, path = run["t"], run["eta"], run["path"]
-    if metrics is not None and metrics.get("per_step"):
-        plots.plot_steps(metrics["per_step"], out / "steps.png")
-    failure = (metrics or {}).get("failure") or {}
-    fail_s, footprint, fail_i = failure.get("time_s"), None, None
-    if fail_s is not None:
-        p = np.asarray(path, dtype=float)
-        held = p[max(int(np.searchsorted(p[:, 0], fail_s, side="right")) - 1, 0)]
-        radius = (failure.get("time_outside_m") or {}).get("radius_m")
-        footprint = None if radius is None else (held[1], held[2], radius)
-        fail_i = min(int(np.searchsorted(t, fail_s)), len(t) - 1)
-    plots.plot_pose(t, eta, run["eta_d"], path, out / "pose.png", failure_s=fail_s)
-    plots.plot_xy(eta, run["eta_d"], path, out / "xy.png", footprint=footprint,
-                  failure_index=fail_i)
-    plots.plot_tau(run["tau_t"], run["tau"], default_vessel().tau_max, out / "tau.png")
+    label = run_label({**run.get("info", {}), **{k: v for k, v in metrics.items()
+                                                 if v is not None}})
+    if metrics.get("per_step"):
+        plots.plot_steps(metrics["per_step"], out / "steps.png", label=label)
+    fail_s = (metrics.get("failure") or {}).get("time_s")
+    fail_i = None if fail_s is None else min(int(np.searchsorted(t, fail_s)), len(t) - 1)
+    radius, keeping = _footprint(path, metrics)
+    plots.plot_pose(t, eta, run["eta_d"], path, out / "pose.png", failure_s=fail_s,
+                    label=label)
+    plots.plot_error(t, eta, run["eta_d"], path, out / "error.png", footprint=keeping,
+                     failure_s=fail_s, label=label)
+    plots.plot_xy(eta, run["eta_d"], path, out / "xy.png", footprint=radius,
+                  failure_index=fail_i, label=label)
+    plots.plot_tau(run["tau_t"], run["tau"], default_vessel().tau_max, out / "tau.png",
+                   label=label)
     th = run.get("thrusters")
     if th is not None and len(th["t"]):
-        fail = (metrics or {}).get("failure", {}).get("time_s")
-        lay = load_layout((metrics or {}).get("thrusters_file") or None)
+        lay = load_layout(metrics.get("thrusters_file") or None)
         plots.plot_thrusters(th["t"], th["thrust"], lay.T_max, th["names"],
-                             out / "thrusters.png", failure_s=fail,
+                             out / "thrusters.png", failure_s=fail_s,
                              t_alloc=th.get("alloc_t"), tau_demand=th.get("tau_demand"),
-                             tau_allocated=th.get("tau_allocated"))
+                             tau_allocated=th.get("tau_allocated"), label=label)
     if run.get("eta_hat") is not None:   # observer estimate beside the truth
-        plots.plot_estimate(t, eta, run["eta_hat"], out / "estimate.png", gnss=run.get("gnss"))
+        plots.plot_estimate(t, eta, run["eta_hat"], out / "estimate.png", gnss=run.get("gnss"),
+                            label=label)
     st = run["status"]
     if st is not None and len(st["t"]):
         plots.plot_adaptive(st["t"], st["theta_min"], st["theta_max"], st["theta_norm"],
-                            out=out / "adaptive.png")
+                            out=out / "adaptive.png", label=label)
 
 
 def main(argv=None):

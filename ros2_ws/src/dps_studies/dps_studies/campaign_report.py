@@ -8,7 +8,7 @@ Writes into the campaign's output directory:
 - ``distributions.png``: box plots of the main quantities per controller;
 - ``paired.json`` / ``paired.png``: paired differences a - b between controllers over the
   same conditions (case, sea, faults, uncertainty and seed: identical seas),
-  dps_eval.metrics.paired_differences (mean, Student-t interval, seeds where a is better);
+  dps_eval.paired.paired_differences (mean, Student-t interval, seeds where a is better);
 - ``worst.json``: the worst runs per quantity, each with the scripts/run_case.sh command
   (and ``repro/<key>.yaml``, the plant_node parameters of its sea state) that reproduces it
   as a recorded ROS lockstep run (same scenario and seed; tests/test_campaign.py runs one
@@ -30,8 +30,9 @@ import pyarrow.parquet as pq
 from dps_common import yamlio
 from dps_common.cli import repo_dir
 from dps_common.provenance import code_version
-from dps_eval import plots
-from dps_eval.metrics import LABELS, compared_values, paired_differences
+from dps_eval import plots_compare
+from dps_eval.metrics import LABELS, compared_values
+from dps_eval.paired import paired_differences
 
 from dps_studies.campaign import RowStore, expand, observer_of
 from dps_studies.compare import CASE3_KEYS
@@ -191,8 +192,9 @@ def summary_markdown(name, rows, stats, pairs, worst, rate=None):
                 lines.append(f"| {labels[key]} | {c} | {s['n']} | {_fmt(s['mean'])} | "
                              f"{_fmt(s['median'])} | {_fmt(s['p95'])} | {_fmt(s['max'])} |")
     lines += ["", "## Paired differences a - b over the same conditions", "",
-              "Mean [95 % Student-t interval] (conditions where a is better / pairs); lower "
-              "is better, so a negative interval means a is better.", "",
+              "Mean [95 % Student-t interval, each on its own: not adjusted for the number "
+              "of pairs] (conditions where a is better / pairs); lower is better, so a "
+              "negative interval means a is better.", "",
               "| Quantity | " + " | ".join(f"{r['a']} - {r['b']}" for r in
                                            pairs["metrics"][keys[0]]) + " |",
               "|---|" + "---|" * len(pairs["metrics"][keys[0]])]
@@ -233,10 +235,10 @@ def write_report(out, campaign=None, worst_n=3):
     (out / "worst.json").write_text(json.dumps(worst, indent=2, allow_nan=False) + "\n")
     data = {key: {c: [v[key] for cc, v in values if cc == c and v[key] is not None]
                   for c in ctrls} for key in keys}
-    plots.plot_distributions(data, keys, labels, out / "distributions.png",
+    plots_compare.plot_distributions(data, keys, labels, out / "distributions.png",
                              title=f"Campaign {name}: {len(rows)} runs")
     if len(ctrls) > 1:
-        plots.plot_paired(pairs, keys, labels, out / "paired.png")
+        plots_compare.plot_paired(pairs, keys, labels, out / "paired.png")
     rate_file = out / "throughput.json"
     rate = json.loads(rate_file.read_text()) if rate_file.is_file() else None
     text = summary_markdown(name, rows, stats, pairs, worst, rate)

@@ -18,7 +18,7 @@ under "paired"), DIR/overlay.png (seed 0 of each controller), DIR/gains.png (dis
 L2 gains) and DIR/paired.png (paired differences of the paper's metrics).
 Case 3 (single-failure station keeping with thrusters): table.md/table.json hold the
 failure and thruster metrics per controller (CASE3_KEYS) and their paired statistics
-(dps_eval.metrics.paired_differences), and overlay.png.
+(dps_eval.paired.paired_differences), and overlay.png.
 """
 import json
 import sys
@@ -28,9 +28,11 @@ from pathlib import Path
 import numpy as np
 from dps_common.cli import OneLineParser, UsageError, interrupt_on_signals, positive_number
 from dps_control.controllers import CONTROLLERS
-from dps_eval import plots
-from dps_eval.metrics import LABELS, _ci_cell, _ordered, comparison_table, paired_differences
+from dps_eval import plots_compare
+from dps_eval.comparison import comparison_data, comparison_markdown
+from dps_eval.metrics import LABELS, _ordered
 from dps_eval.observer_compare import observer_comparison
+from dps_eval.paired import ci_cell, paired_differences
 from dps_eval.score import load_run, score_core_run
 from dps_loop.core import run_core
 from dps_loop.observation import measurement_kinds
@@ -113,7 +115,7 @@ def case3_table(results):
               "better / n)):", "", "| quantity | a - b | difference |", "|---|---|---|"]
     for k, (_, label) in CASE3_KEYS.items():
         for row in data["paired"]["metrics"][k]:
-            lines.append(f"| {label} | {row['a']} - {row['b']} | {_ci_cell(k, row)} |")
+            lines.append(f"| {label} | {row['a']} - {row['b']} | {ci_cell(k, row)} |")
     return "\n".join(lines), data
 
 
@@ -131,24 +133,49 @@ def ros_results(run_dirs, raw_steps=False):
     return results, traces
 
 
-def write_outputs(results, traces, case, out, raw_steps=False):
-    """table.md, table.json, overlay.png, gains.png, paired.png in ``out``; the markdown."""
+def comparison(results, case, raw_steps=False):
+    """dps_eval.comparison.comparison_data of case 1 or 2 in a reference mode."""
+    data = comparison_data(results, case, REFERENCES[reference_mode(raw_steps)][1])
+    data["reference_mode"] = reference_mode(raw_steps)
+    return data
+
+
+def figure_label(case, raw_steps, seeds):
+    """Return what a comparison figure's title says of its runs: case, mode, seeds."""
+    n = len(seeds)
+    return (f"case {case}, {REFERENCES[reference_mode(raw_steps)][1].split(' (')[0]}, "
+            f"{n} seed{'s' if n != 1 else ''}")
+
+
+def write_outputs(results, traces, case, out, raw_steps=False, data=None):
+    """table.md, table.json, overlay.png, gains.png, paired.png in ``out``; the markdown.
+
+    ``data``: the comparison (``comparison``) when the caller has already made it, e.g.
+    with its verdicts adjusted over a larger family (dps_studies.results).
+    """
     out.mkdir(parents=True, exist_ok=True)
+    seeds = sorted({m["seed"] for runs in results.values() for m in runs
+                    if m.get("seed") is not None})
+    label = figure_label(case, raw_steps, seeds)
+    shown = "seed 0 of each shown" if seeds and seeds[0] == 0 else "one seed of each shown"
     if int(case) == 3:
         markdown, data = case3_table(results)
         (out / "table.md").write_text(markdown + "\n")
         (out / "table.json").write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
-        plots.plot_overlay(traces, scenario(3).path, out / "overlay.png")
+        plots_compare.plot_overlay(traces, scenario(3).path, out / "overlay.png",
+                           label=f"{label}; {shown}")
         return markdown
-    markdown, data = comparison_table(results, case, REFERENCES[reference_mode(raw_steps)][1])
-    data["reference_mode"] = reference_mode(raw_steps)
+    data = comparison(results, case, raw_steps) if data is None else data
+    markdown = comparison_markdown(data)
     (out / "table.md").write_text(markdown + "\n")
     (out / "table.json").write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
     sc = scenario(case)
-    plots.plot_overlay(traces, sc.path, out / "overlay.png")
-    plots.plot_gains(data, out / "gains.png")
+    plots_compare.plot_overlay(traces, sc.path, out / "overlay.png",
+                       label=f"{label}; {shown}")
+    plots_compare.plot_gains(data, out / "gains.png", label=label)
     keys = ("response_time_s", "fluctuation_m", "overshoot_m", "overshoot_waypoint_m")
-    plots.plot_paired(data["paired"], keys, [LABELS[k] for k in keys], out / "paired.png")
+    plots_compare.plot_paired(data["paired"], keys, [LABELS[k] for k in keys],
+                              out / "paired.png", label=label)
     extra, obs = observer_comparison(results)
     if obs is not None:
         data["observer"] = obs

@@ -11,9 +11,10 @@ steps) it runs the in-memory closed loop of every controller on identical seas (
 does) and writes:
 
 - ``<out>``: provenance (date, machine, command, git commit, wall time), the definitions,
-  a summary of which paper rankings reproduce (paired 95 % t intervals excluding zero), the
-  response times of both reference modes beside Tables 4 and 6, and per case and mode the
-  comparison table with its paired statistics (dps_eval.metrics.comparison_table);
+  a summary of which paper rankings reproduce (paired t tests, Holm-adjusted over every
+  ranked pair of the page, the unadjusted verdict beside), the response times of both
+  reference modes beside Tables 4 and 6, and per case and mode the comparison table with
+  its paired statistics (dps_eval.comparison);
 - ``<out stem>/<case>_<mode>/``: table.md, table.json, overlay.png, gains.png, paired.png.
 
 ``--cache DIR`` (scripts/results.sh uses runs/results_cache) keeps every finished job of a
@@ -47,9 +48,10 @@ from dps_eval.metrics import (
     PAPER_TABLES,
     _fmt,  # the tables' number format
 )
+from dps_eval.paired import holm_verdicts
 from dps_loop.scenario import scenario
 
-from dps_studies.compare import core_results, horizon_steps, write_outputs
+from dps_studies.compare import comparison, core_results, horizon_steps, write_outputs
 
 MODES = ("model", "raw_steps")
 _MODE_TITLE = {"model": "reference model", "raw_steps": "raw waypoint steps (paper mode)"}
@@ -117,19 +119,43 @@ def _ranked_pair(row) -> str:
 
 
 def _verdict_summary(tables) -> list[str]:
-    """Markdown table: per case, mode and ranked metric, the verdicts of the paper's pairs."""
-    lines = ["| Case | Reference | Quantity | reproduce | not shown | reversed | pairs with the "
-             "paper's ranking reproduced |", "|---|---|---|---|---|---|---|"]
+    """Markdown table: per case, mode and ranked metric, the verdicts of the paper's pairs.
+
+    The counts are those after the Holm adjustment; "unadjusted" gives the reproduced
+    count of the intervals alone, and the pairs that reproduce only without the adjustment
+    are named after the others.
+    """
+    lines = ["| Case | Reference | Quantity | reproduce | not shown | reversed | reproduce "
+             "unadjusted | pairs with the paper's ranking reproduced |",
+             "|---|---|---|---|---|---|---|---|"]
     for (case, mode), data in tables.items():
         for key in _RANKED:
             rows = [r for r in data["paired"]["metrics"][key]
                     if "verdict" in r and not r["verdict"].startswith("paper:")]
             rep = [_ranked_pair(r) for r in rows if r["verdict"] == "reproduces"]
+            raw = [r for r in rows if r["verdict_unadjusted"] == "reproduces"]
+            only = [_ranked_pair(r) for r in raw if r["verdict"] != "reproduces"]
+            named = ", ".join(rep) or "-"
+            if only:
+                named += f"; unadjusted only: {', '.join(only)}"
             lines.append(
                 f"| {case} | {_MODE_TITLE[mode]} | {LABELS[key]} | {len(rep)} | "
                 f"{sum(r['verdict'].startswith('not shown') for r in rows)} | "
-                f"{sum(r['verdict'] == 'reversed' for r in rows)} | {', '.join(rep) or '-'} |")
+                f"{sum(r['verdict'] == 'reversed' for r in rows)} | {len(raw)} | {named} |")
     return lines
+
+
+def _adjustment_note(tables) -> list[str]:
+    """One line: reproduced rankings with and without the adjustment, over the whole page."""
+    rows = [r for data in tables.values() for key in _RANKED
+            for r in data["paired"]["metrics"][key] if r.get("p_holm") is not None]
+    count = {v: (sum(r["verdict"] == v for r in rows),
+                 sum(r["verdict_unadjusted"] == v for r in rows))
+             for v in ("reproduces", "reversed")}
+    return [f"Over the {len(rows)} ranked pairs of the page: {count['reproduces'][0]} "
+            f"reproduce after the adjustment ({count['reproduces'][1]} without it), "
+            f"{count['reversed'][0]} are reversed after it ({count['reversed'][1]} "
+            "without it)."]
 
 
 def _response_table(tables, cases, controllers) -> list[str]:
@@ -173,10 +199,19 @@ W_k = [t_k, t_k+1): y0 = eta(t_k), yss = mean of eta over the last 60 s of W_k.
   and mrad/(MN m). Lower is better: less error per unit of disturbance.
 - **Per run** a quantity is the run's mean over its step-axis pairs (yaw: its RMS; gains:
   its gain). **Paired statistics**: for two controllers a, b the per-seed differences a - b
-  on the same seas, their mean and a two-sided 95 % Student-t interval (df = seeds - 1). A
-  ranking of the paper *reproduces* only where the interval excludes zero with the paper's
-  sign; *not shown* where it contains zero; *reversed* where it excludes zero with the
-  opposite sign. The paper does not define its overshoot; both variants are held against it.
+  on the same seas, their mean, a two-sided 95 % Student-t interval (df = seeds - 1) and
+  the two-sided p-value of the paired t test (`scipy.stats.ttest_1samp` on the
+  differences; `dps_eval.stats.paired_t`). **Verdicts, adjusted for the number of
+  rankings tested**: the family is every ranked pair of this page (each pair of controllers
+  the paper ranks, in each of the four ranked quantities, both cases and both reference
+  modes; its size m is given with each table); the p-values are adjusted by the
+  Holm-Bonferroni step-down method (family-wise error rate 5 %, valid under any dependence
+  between the tests). A ranking of the paper *reproduces* only where the adjusted p-value is
+  below 0.05 and the difference has the paper's sign; *reversed* where it is below 0.05
+  with the opposite sign; *not shown* otherwise. The unadjusted interval stands beside each
+  verdict, and where it alone would decide otherwise (it excludes zero) its verdict is given
+  in brackets, "not shown (unadjusted: reproduces)". The paper does not define its
+  overshoot; both variants are held against it.
 - The paper's absolute fluctuation depends on its wave model (spec section 6): expect its
   ranking, not its values, to reproduce.
 """
@@ -187,9 +222,15 @@ def write_results(out: Path, runs, walls, *, cases, controllers, seeds, steps, c
     """Write the per-job directories and the results page; return the page's text."""
     fig_root = out.parent / out.stem
     tables, sections = {}, []
+    data = {key: comparison(results, key[0], raw_steps=(key[1] == "raw_steps"))
+            for key, (results, _) in runs.items()}
+    family = (f"every ranked pair of {out.name}: cases {', '.join(map(str, cases))}, both "
+              "reference modes, the four ranked quantities")
+    m = holm_verdicts([d["paired"] for d in data.values()], family)
     for (case, mode), (results, traces) in runs.items():
         job_dir = fig_root / f"case{case}_{mode}"
-        markdown = write_outputs(results, traces, case, job_dir, raw_steps=(mode == "raw_steps"))
+        markdown = write_outputs(results, traces, case, job_dir, raw_steps=(mode == "raw_steps"),
+                                 data=data[(case, mode)])
         tables[(case, mode)] = json.loads((job_dir / "table.json").read_text())
         rel = os.path.relpath(job_dir, out.parent)
         wall = sum(w for (c, m, _), w in walls.items() if (c, m) == (case, mode))
@@ -219,8 +260,12 @@ def write_results(out: Path, runs, walls, *, cases, controllers, seeds, steps, c
         DEFINITIONS,
         "## Which of the paper's rankings reproduce", "",
         "Pairs of the controllers the paper ranks (RAFC, AFC, MCF, fuzzy; 6 pairs per "
-        "quantity, fewer where the paper has no value), by the paired 95 % intervals below.",
+        "quantity, fewer where the paper has no value), by the paired t tests below, "
+        f"Holm-adjusted over the m = {m} ranked pairs of this page; \"reproduce "
+        "unadjusted\" counts the pairs whose 95 % interval alone excludes zero with the "
+        "paper's sign.",
         "", *_verdict_summary(tables), "",
+        *_adjustment_note(tables), "",
         "## Response time with and without the reference model (Tables 4 and 6)", "",
         "Mean +- std over seeds of each run's mean response time (s). The paper stepped raw "
         "waypoints; the suite's default reference model limits the speed to 0.5 m/s.", "",
