@@ -3,7 +3,8 @@
 #   1. system tools (cmake, g++, make; apt-get when root),
 #   2. .venv/ with Python 3.11 and every Python package pinned in requirements.lock,
 #   3. the one repair of the ROS wheels' CMake export files,
-#   4. colcon build of ros2_ws/ (dps_msgs, dps_sim, dps_control, dps_tools).
+#   4. colcon build of ros2_ws/ (dps_msgs, dps_sim, dps_control, dps_tools),
+#   5. the live-view test client's npm packages (tests/live_client, when node/npm exist).
 # Each step records a stamp; a second run with nothing changed redoes nothing and says so.
 # Any failure prints one line naming the step (details in log/setup/<step>.log) and exits 1.
 set -euo pipefail
@@ -111,5 +112,20 @@ if [ "$(cat "$WS/install/.dps-src" 2>/dev/null)" != "$SRC_HASH" ] || [ ! -f "$WS
   echo "$SRC_HASH" > "$WS/install/.dps-src"
 else
   say "ros2_ws: up to date (sources unchanged), nothing rebuilt"
+fi
+# --- 6. the live-view test client (Node.js; tests/test_live.py) ------------------------------
+# Foxglove's own client library from the npm registry, pinned in its package-lock.json.
+CLIENT="$REPO/tests/live_client"
+if command -v node >/dev/null 2>&1 && command -v npm >/dev/null 2>&1; then
+  NPM_HASH=$(hash_of "$CLIENT/package-lock.json")
+  if [ "$(cat "$CLIENT/node_modules/.dps-lock" 2>/dev/null)" != "$NPM_HASH" ]; then
+    announce "installing the live-view test client (tests/live_client/package-lock.json, npm ci)"
+    run_step npm-ci npm ci --prefix "$CLIENT" --no-audit --no-fund
+    echo "$NPM_HASH" > "$CLIENT/node_modules/.dps-lock"
+  else
+    say "live-view test client: up to date (package-lock.json unchanged), nothing reinstalled"
+  fi
+else
+  say "node/npm not found: the live-view client tests (tests/test_live.py) will skip"
 fi
 say "ready. Source scripts/env.sh to use the suite."

@@ -17,7 +17,8 @@ setup(
     zip_safe=True,
     maintainer="DPS suite maintainers",
     maintainer_email="dps-maintainers@example.com",
-    description="The ROS programs of the DPS suite: recorder, replay, run_case, composed.",
+    description="The ROS programs of the DPS suite: recorder, replay, run_case, composed, "
+                "the live view (foxglove_node) and foxglove_bag.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
@@ -25,6 +26,8 @@ setup(
             "replay = dps_tools.replay:main",
             "run_case = dps_tools.run_case:main",
             "composed = dps_tools.composed:main",
+            "foxglove_node = dps_tools.foxglove_node:main",
+            "foxglove_bag = dps_tools.foxglove_bag:main",
         ],
     },
 )

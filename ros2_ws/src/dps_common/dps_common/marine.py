@@ -6,7 +6,8 @@ nu = (u m/s surge, v m/s sway, r rad/s yaw rate), tau = (X N, Y N, N N*m). SI, d
 
 The one place for: the settings every node shares (``Timing.dt``, ``VesselConfig`` M, D and
 thrust limits, their defaults from the vessel file, dps_common.vessel), the rotation J(psi)
-and its application to vectors, angle wrapping, the saturation rule and yaw <-> quaternion.
+and its application to vectors, angle wrapping, the saturation rule, yaw <-> quaternion and
+the NED <-> ENU change of earth frame (``NED_IN_ENU``, ``enu_to_ned``: 3D viewers' z-up world).
 """
 from __future__ import annotations
 
@@ -20,7 +21,7 @@ from dps_common.vessel import default_vessel
 
 __all__ = ["DEFAULT_DT", "DOFS", "Timing", "VesselConfig", "rotation", "to_body", "to_earth",
            "wrap_angle", "observed_eta", "saturate", "check_spd", "yaw_to_quaternion",
-           "quaternion_to_yaw"]
+           "quaternion_to_yaw", "NED_IN_ENU", "enu_to_ned"]
 
 #: The suite's step, s (Timing.dt's default; every node and the in-memory loop).
 DEFAULT_DT = 0.1
@@ -192,3 +193,16 @@ def quaternion_to_yaw(x, y, z, w):
     """Yaw (rad, (-pi, pi]) of a quaternion; exact inverse of yaw_to_quaternion."""
     return wrap_angle(2.0 * math.atan2(z, w)) if (x == 0.0 and y == 0.0) else float(
         math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+
+
+#: Rotation (x, y, z, w) of the NED earth frame in its ENU counterpart (x <-> y, z flipped:
+#: 180 deg about (1, 1, 0)/sqrt 2); the transform ENU parent -> NED child of a 3D view.
+NED_IN_ENU = (math.sqrt(0.5), math.sqrt(0.5), 0.0, 0.0)
+
+
+def enu_to_ned(x, y, yaw):
+    """Return an ENU pose (x east m, y north m, yaw rad from east, counter-clockwise) in NED.
+
+    Returns (x north m, y east m, psi rad from north, clockwise seen from above), psi wrapped.
+    """
+    return float(y), float(x), wrap_angle(0.5 * math.pi - float(yaw))

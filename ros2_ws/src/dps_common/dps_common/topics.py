@@ -37,6 +37,7 @@ THRUST_ALLOCATION = "thrusters/allocation"
 
 EARTH_FRAME = "odom_ned"      # REP-156 draft: earth-fixed NED
 BODY_FRAME = "base_link_fsd"  # REP-156 draft: body forward-starboard-down
+VIEW_FRAME = "odom"           # REP-105: the ENU counterpart of odom_ned (3D views' root)
 
 
 #: History depth of the suite's publishers and subscriptions.
@@ -113,3 +114,7 @@ SUITE_TOPICS.update({
     STATE_ESTIMATE: ("dps_msgs/msg/VesselState", publisher_qos),
     BIAS_ESTIMATE: ("geometry_msgs/msg/WrenchStamped", publisher_qos),
 })
+
+# the operator setpoint (a live run's new station: dps_control/waypoint_node)
+SETPOINT = "setpoint"
+SUITE_TOPICS[SETPOINT] = ("geometry_msgs/msg/PoseStamped", publisher_qos)

@@ -374,6 +374,24 @@ class ReferenceGenerator:
         self.end_time = self.schedule.end_time
         self.k = 0
         self.sample = None
+        self.station = None   # an operator setpoint held instead of the path (hold())
+
+    def hold(self, eta):
+        """Steer to the station ``eta`` (x m, y m, psi rad) from the next step on; return it.
+
+        An operator setpoint: the steps already produced keep their references; from step
+        ``k`` (the next one) the reference model's target is ``eta`` instead of the path's
+        waypoint (the path's later rows are dropped; ``index`` and ``finished`` still follow
+        the path's clock). A ValueError (one line) for anything but 3 finite numbers.
+        """
+        try:
+            station = np.array([float(v) for v in eta])
+        except (TypeError, ValueError):
+            raise ValueError(f"setpoint {eta!r}: must be 3 numbers (x m, y m, psi rad)") from None
+        if station.shape != (3,) or not np.all(np.isfinite(station)):
+            raise ValueError(f"setpoint {station.tolist()}: must be 3 finite numbers")
+        self.station = station
+        return self.k
 
     def advance_to(self, step):
         """Run the model forward to ``step`` and return its ReferenceSample.
@@ -385,6 +403,8 @@ class ReferenceGenerator:
         while self.k <= step:
             t = self.k * self.dt
             target, index = self.schedule.target(t)
+            if self.station is not None:
+                target = self.station
             eta_d, eta_d_dot = self.model.step(target)
             self.sample = ReferenceSample(eta_d, eta_d_dot, target, index,
                                           self.schedule.finished(t))

@@ -11,11 +11,23 @@ that of step k, when state k arrives, so it is already at the controller when st
 comes; the lockstep round trip is then plant -> controller -> plant, without the waypoint
 hop in series. A controller pairs state and reference by step (rafc_node does), so the
 numbers do not change. A repeat of the last state is answered with both references again.
+
+Operator setpoint (``setpoints``, default true): a geometry_msgs/PoseStamped on `setpoint`
+(from Foxglove's 3D or Publish panel, or any node; rclpy's default QoS is accepted) makes
+the reference model steer to that pose from the next step not yet served (the path's later
+waypoints are dropped; each setpoint replaces the one before). Frames: `earth_frame` (NED,
+or an empty frame_id) or topics.VIEW_FRAME (ENU, what a z-up 3D view publishes); a zero
+quaternion keeps the current heading. Each one is logged with the step it holds from; a
+setpoint in another frame or with NaN is refused with a warning naming it. Without
+setpoints a lockstep run is deterministic; a setpoint's step depends on when it came (the
+bag records it and the references that followed).
 """
+import math
+
 from dataclasses import dataclass
 
 from dps_common import topics
-from dps_common.marine import Timing, yaw_to_quaternion
+from dps_common.marine import Timing, enu_to_ned, quaternion_to_yaw, yaw_to_quaternion
 from dps_common.node import SuiteNode, run
 from dps_common.params import ParameterError
 from dps_common.schema import setting
@@ -38,6 +50,9 @@ class WaypointNodeSettings:
     send_ahead: bool = setting(True, "with the reference of state k, publish that of step "
                                "k+1 (off the lockstep critical path; the controller pairs by "
                                "step)")
+    setpoints: bool = setting(True, "take operator setpoints (geometry_msgs/PoseStamped on "
+                              "`setpoint`): from the next step on, the reference steers to "
+                              "the latest one instead of the path")
 
 
 class WaypointNode(SuiteNode):
@@ -62,6 +77,9 @@ class WaypointNode(SuiteNode):
         self.pub_path = self.counted_publisher(Path, topics.PATH, topics.latched_qos())
         self.create_subscription(VesselState, topics.STATE, self.on_state,
                                  topics.subscription_qos())
+        if self.settings.setpoints:
+            self.create_subscription(PoseStamped, topics.SETPOINT, self.on_setpoint,
+                                     topics.subscription_qos())
         self.publish_path(table)
         self.msg = Reference()           # the reference of the last state served
         self.msg.header.frame_id = self.settings.earth_frame
@@ -118,6 +136,35 @@ class WaypointNode(SuiteNode):
         if self.msg.finished and not self.finished_logged:
             self.finished_logged = True
             self.get_logger().info(f"path finished at t = {k * self.dt:.1f} s (step {k})")
+
+    def on_setpoint(self, msg):
+        """Hold the operator's setpoint from the next step not yet served (see the docstring)."""
+        frame = msg.header.frame_id
+        p, q = msg.pose.position, msg.pose.orientation
+        keep = q.x == 0.0 and q.y == 0.0 and q.z == 0.0 and q.w == 0.0
+        yaw = 0.0 if keep else quaternion_to_yaw(q.x, q.y, q.z, q.w)
+        if frame in ("", self.settings.earth_frame):
+            eta = [p.x, p.y, yaw]
+        elif frame == topics.VIEW_FRAME:
+            eta = list(enu_to_ned(p.x, p.y, yaw))
+        else:
+            self.get_logger().warn(f"refused setpoint in frame '{frame}': give "
+                                   f"'{self.settings.earth_frame}' (NED) or "
+                                   f"'{topics.VIEW_FRAME}' (ENU)")
+            return
+        if keep:
+            current = self.generator.station if self.generator.station is not None else (
+                self.generator.sample.eta_target if self.generator.sample is not None
+                else self.generator.schedule.table[0, 1:4])
+            eta[2] = float(current[2])
+        try:
+            k = self.generator.hold(eta)
+        except ValueError as exc:
+            self.get_logger().warn(f"refused {' '.join(str(exc).split())}")
+            return
+        x, y, psi = self.generator.station
+        self.get_logger().info(f"setpoint x = {x:.2f} m, y = {y:.2f} m, psi = "
+                               f"{math.degrees(psi):.1f} deg (NED): held from step {k}")
 
     def _fill(self, m, k, sample):
         """Write the reference ``sample`` of step k (stamp t_k = k dt) into message m."""

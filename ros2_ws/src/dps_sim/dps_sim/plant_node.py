@@ -9,6 +9,9 @@ Modes:
   has arrived, so the run is as fast as the loop allows and deterministic. No answer within
   `lockstep_timeout_s` (wall seconds; `startup_timeout_s` for the first one) stops the run
   with an error.
+  With `pace` > 0 (live runs) the state of step k+1 goes out no earlier than k+1 steps of
+  dt / pace wall seconds after the start (at most `pace` x real time; a loop slower than
+  that is not made to catch up): pacing only waits, so what is computed is the same.
 - realtime: wall-clock paced at `rate` x real time, zero-order hold of the latest tau; a tau
   older than `tau_timeout_s` of simulation time is replaced by zero (warned once per episode).
 
@@ -99,6 +102,9 @@ class PlantNodeSettings:
     odom_every: int = setting(1, "publish the odom mirror of the state (nav_msgs/Odometry) "
                               "at the steps k with k % odom_every == 0 (0 = never; `state` "
                               "goes out at every step)", min=0, max=1000000, live=True)
+    pace: float = setting(0.0, "lockstep: at most this many simulated seconds per wall "
+                          "second (0 = as fast as the loop goes); it only waits, the results "
+                          "are the same", min=0.0, max=10000.0, live=True)
     progress_interval_s: float = setting(0.0, "log progress (sim time, percent, ETA) every "
                                          "this many simulated seconds (0 = off)", "s",
                                          min=0.0, max=1.0e7, live=True)
@@ -141,6 +147,12 @@ class PlantNode(SuiteNode):
         self.n_steps = int(round(p.duration_s / self.dt)) if p.duration_s > 0 else None
         self.wall_start = time.monotonic()
         self.realtime_timer = None
+        self.pace_anchor = None   # paced lockstep: (wall time, step, pace) of the schedule
+        self.pace_pending = False  # a paced state waits for its time
+        self.pace_timer = None
+        if self.lockstep:
+            self.pace_timer = self.create_timer(1.0, self._on_pace_due)
+            self.pace_timer.cancel()
 
         qos = topics.publisher_qos()
         self.pub_state = self.counted_publisher(VesselState, topics.STATE, qos)
@@ -252,11 +264,47 @@ class PlantNode(SuiteNode):
         self.pub_env.publish(e)
 
     def advance(self, command):
-        """Integrate one step with tau, or (rpm, angle) in thrusters mode; publish results."""
+        """Integrate one step with tau, or (rpm, angle) in thrusters mode; publish results.
+
+        Paced lockstep (``pace`` > 0): the results go out when due (``_on_pace_due``).
+        """
         if self.thrusters:
             self.plant.step_thrusters(*command)
         else:
             self.plant.step(command)
+        wait = self._pace_delay()
+        if wait > 0.0:
+            self.pace_pending = True
+            self.pace_timer.timer_period_ns = max(1, int(wait * 1e9))
+            self.pace_timer.reset()
+            return
+        self.publish_step()
+
+    def _pace_delay(self):
+        """Paced lockstep: wall seconds until the state of step k is due (0.0: now)."""
+        pace = self.settings.pace
+        if not self.lockstep or pace <= 0.0:
+            self.pace_anchor = None
+            return 0.0
+        now, k, period = time.monotonic(), self.plant.k, self.dt / pace
+        a = self.pace_anchor
+        if a is None or a[2] != pace:
+            a = self.pace_anchor = (self.last_sent, k - 1, pace)
+        due = a[0] + (k - a[1]) * period
+        if now - due > period:            # behind: re-anchor instead of catching up
+            self.pace_anchor = (now, k, pace)
+            return 0.0
+        return max(0.0, due - now)
+
+    def _on_pace_due(self):
+        """Publish the paced state: it is due."""
+        self.pace_timer.cancel()
+        if self.pace_pending and not self.done:
+            self.pace_pending = False
+            self.publish_step()
+
+    def publish_step(self):
+        """Publish the results of the step just integrated; log progress; end at duration_s."""
         self.publish_state()
         self.publish_environment()
         self.last_progress = time.monotonic()
@@ -313,7 +361,7 @@ class PlantNode(SuiteNode):
                     self.realtime_timer = self.create_timer(self.dt / p.rate,
                                                             self.on_realtime_tick)
             return
-        if self.lockstep:
+        if self.lockstep and not self.pace_pending:
             limit = p.startup_timeout_s if self.tau_step is None else p.lockstep_timeout_s
             if now - self.last_progress > limit:
                 self.fail(f"lockstep: no {self._what} for step {self.plant.k} within "

@@ -27,6 +27,7 @@ from dps_control.observer_node import ObserverNode
 from dps_control.waypoint_node import WaypointNode
 from dps_sim.plant_node import PlantNode
 from dps_sim.sensor_node import SensorNode
+from dps_tools.foxglove_node import FoxgloveNode
 from dps_tools.recorder_node import RecorderNode
 
 #: component name (the executable's) -> (node class, fixed keyword arguments)
@@ -38,6 +39,7 @@ COMPONENTS = {
     "observer_node": (ObserverNode, {}),
     # one EventsExecutor for all (see recorder_node's "Executors")
     "recorder_node": (RecorderNode, {"events_executor": True}),
+    "foxglove_node": (FoxgloveNode, {}),
     **{laws.node_name(c): (ControlNode, {"default_controller": c}) for c in laws.LAWS},
     "control_node": (ControlNode, {"default_controller": "rafc", "node_name": "control_node"}),
 }

@@ -1,7 +1,7 @@
 """replay: republish a recorded bag (rosbag2 directory or .mcap file) with its recorded timing.
 
     replay BAG [--rate R] [--clock] [--topics T ...] [--loop] [--start-offset S]
-               [--wait-subscribers N] [--wait-timeout S]
+               [--wait-subscribers N] [--wait-timeout S] [--live [--port N]]
 
 Messages are published as the recorded serialized bytes (no deserialization), in recorded
 order, each due at (log_time - first) / rate after the start on the wall clock. Publishers use
@@ -21,6 +21,13 @@ replay down (DDS flow control) rather than losing messages.
                whose side of the match completes a moment later still gets every message
                (reliable QoS repairs it on the writer's next heartbeat)
 
+--live         also serve the replay to Foxglove through the live view's server
+               (dps_tools.live_server, ws://127.0.0.1:PORT, --port default 8765) with the 3D
+               scene: every replayed topic is advertised at the start, playback begins once a
+               client has subscribed (and LIVE_SETTLE_S more for its other subscriptions),
+               and the server stays up after the end until SIGINT/SIGTERM, so the viewer
+               keeps its data. No Parameters or client publishing (a bag has no live nodes).
+
 At the end replay waits (at most 30 s; SIGINT/SIGTERM end the wait at once) until reliable
 subscribers have acknowledged every message, so none is lost when the process exits.
 
@@ -37,6 +44,7 @@ from dps_bag import BagError, one_line, open_bag, resolve_topic
 from dps_common.cli import OneLineParser, UsageError, interrupt_on_signals
 from dps_common.topics import SUITE_TOPICS, message_class, publisher_qos
 
+from dps_tools.live_server import DEFAULT_PORT, LiveServer
 from dps_tools.recorder_node import suite_key
 
 NAME = "replay"
@@ -57,7 +65,15 @@ def parse_args(argv):
                         help="wait for N subscribers on every publisher before publishing")
     parser.add_argument("--wait-timeout", type=float, default=10.0, metavar="S",
                         help="longest wait for subscribers (s)")
+    parser.add_argument("--live", action="store_true",
+                        help="serve the replay to Foxglove (ws://127.0.0.1:PORT) with the scene")
+    parser.add_argument("--port", type=int, default=None, metavar="N",
+                        help="--live: the server's port (default 8765; 0 = any free port)")
     args = parser.parse_args(argv)
+    if args.port is not None and not args.live:
+        raise UsageError("--port is an option of --live")
+    if args.port is not None and not 0 <= args.port <= 65535:
+        raise UsageError(f"--port {args.port}: must be in 0..65535")
     if not math.isfinite(args.rate) or args.rate <= 0:
         raise UsageError(f"--rate {args.rate:g}: must be a finite number > 0")
     if not math.isfinite(args.start_offset) or args.start_offset < 0:
@@ -148,12 +164,14 @@ def _stamp(msg_time, ns):
 def _replay(args, argv_ros):
     import rclpy
     from rclpy.duration import Duration
+    from rclpy.serialization import serialize_message
     from rclpy.signals import SignalHandlerOptions
 
 
     source, selected, first = _plan(args)
     rclpy.init(args=argv_ros, signal_handler_options=SignalHandlerOptions.NO)
     published = 0
+    viewer = None
     try:
         node = rclpy.create_node("replay")
         pubs = {topic: node.create_publisher(message_class(msgtype), topic,
@@ -176,6 +194,8 @@ def _replay(args, argv_ros):
                 print(f"{NAME}: warning: fewer than {args.wait_subscribers} subscriber(s) after "
                       f"{args.wait_timeout:g} s on {', '.join(short)}; publishing anyway",
                       file=sys.stderr, flush=True)
+        if args.live:
+            viewer = _open_viewer(args, selected, clock_pub is not None)
         print(f"{NAME}: {args.bag}: {len(pubs)} topic(s) from +{args.start_offset:g} s at rate "
               f"{args.rate:g}{' with /clock' if clock_pub else ''}"
               f"{' (loop)' if args.loop else ''}", flush=True)
@@ -191,7 +211,11 @@ def _replay(args, argv_ros):
                     _stamp(clock_msg.clock, stamp)
                     _publish(clock_pub, clock_msg)
                     last_clock = stamp
+                    if viewer is not None:
+                        viewer.forward("/clock", CLOCK_TYPE, serialize_message(clock_msg))
                 _publish(pubs[topic], bytes(data))
+                if viewer is not None:
+                    viewer.forward(topic, selected[topic][0], data)
                 published += 1
             if not args.loop:
                 break
@@ -202,6 +226,10 @@ def _replay(args, argv_ros):
         pending = list(waiting)
         while pending and time.monotonic() < deadline:
             pending = [p for p in pending if not p.wait_for_all_acked(Duration(seconds=0.05))]
+        if viewer is not None:
+            print(f"{NAME}: replay done; the live view stays up until Ctrl-C", flush=True)
+            while True:
+                time.sleep(0.2)
     except KeyboardInterrupt:
         pass
     finally:
@@ -209,12 +237,40 @@ def _replay(args, argv_ros):
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         print(f"{NAME}: published {published} message(s)", flush=True)
+        if viewer is not None:
+            forwarded = {t: n for t, n in viewer.forwarded.items() if n}
+            print(f"{NAME}: live view forwarded {forwarded}", flush=True)
+            viewer.close()
         source.close()
         try:
             rclpy.shutdown()
         except Exception:  # noqa: BLE001
             pass
     return 0
+
+
+CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
+LIVE_SETTLE_S = 1.0   # after a client's first subscription, time for its others (wall s)
+
+
+def _open_viewer(args, selected, own_clock):
+    """Start the live server, advertise the replay's topics, wait for a client's subscription."""
+    port = DEFAULT_PORT if args.port is None else args.port
+    try:
+        viewer = LiveServer(port=port, name=f"DPS replay of {args.bag}", scene_mode="always")
+    except Exception as exc:  # noqa: BLE001 - the SDK's error for a port it cannot bind
+        raise UsageError(f"--port {port}: cannot serve on 127.0.0.1:{port}: "
+                         f"{one_line(exc)}") from None
+    for topic, (msgtype, _) in selected.items():
+        viewer.advertise(topic, msgtype)
+    if own_clock:
+        viewer.advertise("/clock", CLOCK_TYPE)
+    print(f"{NAME}: live view on ws://{viewer.host}:{viewer.port}: waiting for a client to "
+          f"subscribe (Foxglove: Open connection -> Foxglove WebSocket)", flush=True)
+    while not any(viewer.subscriptions.values()):
+        time.sleep(0.05)
+    time.sleep(LIVE_SETTLE_S)
+    return viewer
 
 
 class PublishError(RuntimeError):

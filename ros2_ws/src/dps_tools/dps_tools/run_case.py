@@ -4,7 +4,7 @@
              [--out DIR]
              [--realtime [FACTOR]] [--duration S] [--params FILE] [--raw-steps] [--composed]
              [--uncertainty U] [--observer] [--thrusters [FILE]] [--faults SPECS]
-             [--fail-at S] [--lean]
+             [--fail-at S] [--lean] [--live [--port N] [--pace F]]
 
 Starts recorder_node, the controller, waypoint_node and plant_node as separate processes
 (no ros2 launch), each logging to DIR/logs/<name>.log. Readiness comes from the ROS graph:
@@ -36,7 +36,9 @@ Clipper layout, ``--thrusters`` on case 1 or 2 puts the thrusters in their loop 
 sensor dropouts; on case 3 instead of its failure), so every campaign row has a command
 (dps_studies.campaign_report.reproduce_command). ``--lean`` leaves out the mirrors odom and
 tau_wrench (plant_node odom_every:=0, the controller wrench_every:=0, not recorded): two
-messages fewer per step, the same trajectories and metrics. Ctrl-C stops every node, keeps
+messages fewer per step, the same trajectories and metrics. ``--live``: foxglove_node too,
+the plant paced at ``--pace`` x real time (dps_tools.live, docs/live.md). Ctrl-C stops every
+node, keeps
 a complete bag, scores it as partial and exits 130. Bad arguments: one line, exit 2.
 """
 import math
@@ -59,6 +61,8 @@ from dps_control.controllers import CONTROLLERS
 from dps_control.paths import case_duration
 from dps_eval import score
 from dps_loop.scenario import scenario
+
+from dps_tools import live
 
 NAME = "run_case"
 POLL_S = 0.2          # supervisor loop period (wall time)
@@ -101,7 +105,9 @@ def parse_args(argv):
                     help="without the standard-message mirrors odom and tau_wrench (neither "
                          "published nor recorded): fewer messages per step, the same "
                          "trajectories and metrics")
+    live.add_arguments(ap)
     args = ap.parse_args(argv)
+    live.check(args)
     if args.case not in ("1", "2", "3"):
         raise UsageError(f"--case '{args.case}': must be 1, 2 or 3")
     args.case = int(args.case)
@@ -318,7 +324,7 @@ def node_commands(args, out):
     if args.observer:
         commands = observer_commands(commands, args, ros, executable,
                                      _fault_parameter(faults, "sensor"))
-    return commands
+    return live.with_viewer(commands, args, ros, executable)
 
 
 def process_commands(args, out):
@@ -590,6 +596,8 @@ def run(args):
               f"ROS_DOMAIN_ID={domain}; . scripts/env.sh; python "
               f"examples/user_pd_controller.py{remap}", flush=True)
 
+    if args.live:
+        print(f"{NAME}: {live.banner(args)}", flush=True)
     sup = Supervisor(args, out)
 
     def on_signal(signum, frame):
