@@ -44,7 +44,7 @@ def _node():
 
 
 def free_port():
-    """A TCP port free on 127.0.0.1 now."""
+    """Return a TCP port free on 127.0.0.1 now."""
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
@@ -76,7 +76,7 @@ def _stop(proc, timeout=TIMEOUT_S):
 
 @pytest.fixture(scope="module")
 def live(tmp_path_factory):
-    """The live run and what the client saw: (run directory, client report, run output)."""
+    """Run the live run and its client: (run directory, client report, run output)."""
     require_ros()
     node = _node()
     base = tmp_path_factory.mktemp("live")
@@ -109,7 +109,7 @@ def _bag(out, topic):
 
 
 def _paired_steps(out):
-    """Steps with both a state and a reference in the bag (each gives one /scene/errors)."""
+    """Count the steps with a state and a reference in the bag (one /scene/errors each)."""
     return len(set(_bag(out, "/state")["step"].tolist())
                & set(_bag(out, "/reference")["step"].tolist()))
 
@@ -163,8 +163,10 @@ def test_decoded_states_equal_the_bags_bit_for_bit(live):
 
 
 def test_the_paced_run_equals_the_unpaced_core_until_the_operator_acted(live):
-    """Pacing only waits: states up to kappa's change equal run_core bit for bit; and the run
-    went no faster than PACE x real time (a lower bound the pacing guarantees)."""
+    """Pacing only waits: the states equal run_core's until kappa changed, bit for bit.
+
+    And the run went no faster than PACE x real time (a lower bound the pacing guarantees).
+    """
     from dps_loop.core import run_core
     from dps_loop.scenario import scenario
     out, report, _ = live

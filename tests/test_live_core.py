@@ -93,7 +93,8 @@ def test_state_and_reference_give_frames_and_the_pose_error(ros_msgs):
     r = tf[1].rotation
     assert (r.x, r.y, r.z, r.w) == yaw_to_quaternion(eta[2])
     assert (tf[0].rotation.x, tf[0].rotation.y, tf[0].rotation.z, tf[0].rotation.w) == NED_IN_ENU
-    e = _decode(next(d for t, d, _ in out if t == scene.ERRORS), "geometry_msgs/msg/Vector3Stamped")
+    e = _decode(next(d for t, d, _ in out if t == scene.ERRORS),
+                "geometry_msgs/msg/Vector3Stamped")
     assert (e.vector.x, e.vector.y) == (1.0, 1.0)
     assert e.vector.z == pytest.approx(6.2 - 2 * math.pi, abs=1e-12)     # wrapped, short way
     assert b.feed("/state", _state(ros_msgs, 3, eta), 2)[1:] == []       # a repeat: no error
