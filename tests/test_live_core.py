@@ -130,7 +130,9 @@ def test_static_entities_come_again_and_the_footprint_follows_the_target(ros_msg
     assert len(b.feed("/state", _state(ros_msgs, 50, (0.0, 0.0, 0.0)), 0)) == 2   # REPEAT_S
     out = b.feed("/reference", _reference(ros_msgs, 51, (0, 0, 0), (30.0, 40.0, 0.0)), 0)
     foot = _decode(out[-1][1], scene.SCENE_TYPES[scene.ENTITIES]).entities[0]
-    c = np.array([(p.x, p.y) for p in foot.lines[0].points])
+    line = foot.lines[0]
+    c = np.array([(p.x, p.y) for p in line.points]) + [line.pose.position.x,
+                                                       line.pose.position.y]
     np.testing.assert_allclose(np.hypot(c[:, 0] - 30.0, c[:, 1] - 40.0), FOOTPRINT_RADIUS_M)
     again = b.feed("/reference", _reference(ros_msgs, 52, (0, 0, 0), (30.0, 40.0, 0.0)), 0)
     assert [t for t, _, _ in again] == [scene.TRANSFORMS]     # same target: no new footprint

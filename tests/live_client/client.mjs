@@ -2,7 +2,7 @@
 // registry (@foxglove/ws-protocol, @foxglove/rosmsg, @foxglove/rosmsg2-serialization).
 //
 //   node client.mjs check URL OUT.json [KAPPA SETPOINT_X SETPOINT_Y SETPOINT_PSI_DEG]
-//   node client.mjs count URL OUT.json SECONDS
+//   node client.mjs count URL OUT.json SECONDS      (SIGTERM ends it earlier)
 //
 // check: the steps of tests/test_live.py, each bounded by STEP_TIMEOUT_MS: a client offering
 // only foxglove.websocket.v1 is refused; with foxglove.sdk.v1 it lists the channels,
@@ -187,12 +187,15 @@ async function count() {
   const c = connect(["foxglove.sdk.v1"]);
   await until("serverInfo", () => c.info);
   const subscribed = new Set();
+  let stop = false;
+  process.on("SIGTERM", () => { stop = true; });
   const t0 = Date.now();
-  while (Date.now() - t0 < seconds * 1000) {
+  while (!stop && Date.now() - t0 < seconds * 1000) {
     for (const ch of c.channels.values()) {
       if (!subscribed.has(ch.topic)) {
         subscribed.add(ch.topic);
         subscribe(c, ch.topic, false);
+        console.log(`count: subscribed ${ch.topic}`);
       }
     }
     await new Promise((r) => setTimeout(r, 20));

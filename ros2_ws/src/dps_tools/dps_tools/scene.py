@@ -15,8 +15,8 @@ them stays all-CDR (rosbag2 plays a bag only when every topic has one serializat
 - ENTITIES (foxglove_msgs/SceneUpdate): ``hull`` (the outline, length x beam of the vessel
   file, in BODY_FRAME) and ``desired`` (the same outline in DESIRED_FRAME), frame-locked and
   sent again every REPEAT_S of simulated time (a viewer seeking in a bag finds them);
-  ``footprint`` (circle of dps_eval.station.FOOTPRINT_RADIUS_M about the reference's target,
-  EARTH_FRAME) whenever the target moves, and with them; ``path`` (the waypoints: line,
+  ``footprint`` (circle of dps_eval.station.FOOTPRINT_RADIUS_M posed at the reference's
+  target, EARTH_FRAME) whenever the target moves, and with them; ``path`` (the waypoints: line,
   spheres, labels); ``thrusters`` (one arrow per thruster at its position in BODY_FRAME,
   along its force, length THRUST_ARROW_M at T_max) with every thrusters/state.
 - ERRORS (geometry_msgs/Vector3Stamped, EARTH_FRAME): the pose error of step k, eta - eta_d
@@ -200,6 +200,8 @@ class SceneBuilder:
         self._desired_tf = self._transforms([(topics.EARTH_FRAME, DESIRED_FRAME)])
         self._thrust_tpl = None
         self._error_tpl = self._errors_template()
+        self._static_tpl = self._static_template()
+        self._footprint_tpl = self._footprint_template()
         self._poses = {}, {}      # step -> (sec, nanosec, eta) of states, eta_d of references
         self._handlers = {  # topic -> (its type, None: the handler reads the bytes, handler)
             "/" + topics.STATE: (None, self._state),
@@ -225,8 +227,9 @@ class SceneBuilder:
         t = sec + 1e-9 * nanosec
         if self._next_static is None or t >= self._next_static:
             self._next_static = t + REPEAT_S
-            time = self._time(sec, nanosec)
-            out.append((ENTITIES, self._update(self._static_entities(time))))
+            out.append((ENTITIES, self._static_tpl.pack((sec, nanosec, sec, nanosec))))
+            if self._target is not None:
+                out.append((ENTITIES, self._footprint_tpl.pack((sec, nanosec, *self._target))))
         return out
 
     def _reference(self, data):
@@ -238,7 +241,7 @@ class SceneBuilder:
         target = values[6:8]
         if target != self._target:
             self._target = target
-            out.append((ENTITIES, self._update([self._footprint(self._time(sec, nanosec))])))
+            out.append((ENTITIES, self._footprint_tpl.pack((sec, nanosec, *target))))
         return out
 
     def _error(self, side, step, pose):
@@ -315,24 +318,33 @@ class SceneBuilder:
         return CdrTemplate(SCENE_TYPES[ENTITIES], make, "iI" + "d" * 8 * lay.m)
 
     # -- entities
-    def _static_entities(self, time):
-        out = [self._entity(time, topics.BODY_FRAME, "hull", frame_locked=True,
-                            lines=[self._line(self.outline, (0.1, 0.4, 0.9, 1.0), 0.6,
-                                              loop=True)]),
-               self._entity(time, DESIRED_FRAME, "desired", frame_locked=True,
-                            lines=[self._line(self.outline, (0.1, 0.8, 0.3, 0.8), 0.3,
-                                              loop=True)])]
-        if self._target is not None:
-            out.append(self._footprint(time))
-        return out
+    def _static_template(self):
+        """Return the SceneUpdate template of the hull and the desired outline (slots: stamps)."""
+        def make(v):
+            return self.t["foxglove_msgs/msg/SceneUpdate"](deletions=[], entities=[
+                self._entity(self._time(v[0], v[1]), topics.BODY_FRAME, "hull",
+                             frame_locked=True, lines=[self._line(
+                                 self.outline, (0.1, 0.4, 0.9, 1.0), 0.6, loop=True)]),
+                self._entity(self._time(v[2], v[3]), DESIRED_FRAME, "desired",
+                             frame_locked=True, lines=[self._line(
+                                 self.outline, (0.1, 0.8, 0.3, 0.8), 0.3, loop=True)])])
+        return CdrTemplate(SCENE_TYPES[ENTITIES], make, "iIiI")
 
-    def _footprint(self, time):
+    def _footprint_template(self):
+        """Return the footprint's SceneUpdate template: a circle posed at (x, y).
+
+        Slots: stamp, x, y.
+        """
         a = np.linspace(0.0, 2.0 * math.pi, CIRCLE_POINTS, endpoint=False)
-        cx, cy = self._target
-        pts = np.column_stack((cx + FOOTPRINT_RADIUS_M * np.cos(a),
-                               cy + FOOTPRINT_RADIUS_M * np.sin(a)))
-        return self._entity(time, topics.EARTH_FRAME, "footprint",
-                            lines=[self._line(pts, (0.9, 0.7, 0.1, 0.9), 0.3, loop=True)])
+        circle = np.column_stack((FOOTPRINT_RADIUS_M * np.cos(a), FOOTPRINT_RADIUS_M * np.sin(a)))
+
+        def make(v):
+            line = self._line(circle, (0.9, 0.7, 0.1, 0.9), 0.3, loop=True)
+            line.pose = self._pose((v[2], v[3]), 0.0)
+            entity = self._entity(self._time(v[0], v[1]), topics.EARTH_FRAME, "footprint",
+                                  lines=[line])
+            return self.t["foxglove_msgs/msg/SceneUpdate"](deletions=[], entities=[entity])
+        return CdrTemplate(SCENE_TYPES[ENTITIES], make, "iIdd")
 
     def _path_entity(self, time, pts):
         t = self.t
