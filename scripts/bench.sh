@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Benchmarks (never run by the tests): core plant cost, the in-memory closed loop against its
 # goals, controller cost, the ROS loop (one process per node and composed) against the bare
-# DDS ping-pong floor, recorder throughput, thrust allocation per QP solver. Every comparison
+# DDS ping-pong floor, recorder throughput, thrust allocation per QP solver, the live view's
+# cost (foxglove_node with a client, unpaced and at pace 1). Every comparison
 # is measured side by side in this one run. Output: a table per benchmark and a
 # 'BENCH_JSON {...}' line each; all of it is also written to runs/bench/<timestamp>.txt.
 #   scripts/bench.sh [--quick] [--full]
@@ -9,11 +10,12 @@
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 sim_steps=87000; core_steps=3000; ctrl_steps=3000; loop_steps=10000; rec_seconds=10; alloc_steps=3000
+live_steps=5000; live_paced=300
 if [ "$#" -gt 1 ]; then
   echo "bench.sh: one option at most, got '$*' (use --quick or --full)" >&2; exit 2
 fi
 case "${1:-}" in
-  --quick) sim_steps=20000; core_steps=1000; ctrl_steps=1000; loop_steps=3000; rec_seconds=5; alloc_steps=500;;
+  --quick) sim_steps=20000; core_steps=1000; ctrl_steps=1000; loop_steps=3000; rec_seconds=5; alloc_steps=500; live_steps=1000; live_paced=100;;
   --full) loop_steps=87000;;
   -h|--help) awk 'NR > 1 && /^#/ {sub(/^# ?/, ""); print; next} NR > 1 {exit}' "$0"; exit 0;;
   "") ;;
@@ -41,5 +43,7 @@ export PYTHONOPTIMIZE=1
   python bench/bench_recorder.py --seconds "$rec_seconds"
   echo; echo "== thrust allocation per step, each QP solver (bench/bench_alloc.py --steps $alloc_steps)"
   python bench/bench_alloc.py --steps "$alloc_steps"
+  echo; echo "== live view cost (bench/bench_live.py --steps $live_steps --paced-steps $live_paced)"
+  python bench/bench_live.py --steps "$live_steps" --paced-steps "$live_paced"
 } 2>&1 | tee "$log"
 echo "bench.sh: results kept in $log"

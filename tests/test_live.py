@@ -198,6 +198,10 @@ def test_kappa_is_read_set_applied_and_a_bad_value_refused(live):
     errors = [s["message"] for s in report["statuses"] if s["level"] == 2]
     assert any(m.startswith("/rafc_node.kappa = -1:") and "kappa" in m[20:] for m in errors), \
         errors
+    wn = [m for m in errors if m.startswith("/rafc_node.wn = ")]
+    assert wn and wn[0].endswith(": parameter 'wn' = [0.2, 0.0, 0.1]: sway must be >= 0.0001 "
+                                 "(allowed [0.0001, 10])"), errors
+    assert report["wn_bad"][0]["value"] == [0.2, 0.2, 0.1]       # the default, unchanged
     # the bag: k_RC = delta_rc / s doubles once, at the step the client saw it change
     status = _bag(out, "/controller/status")
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -292,6 +296,23 @@ def test_foxglove_bag_adds_the_scene_and_keeps_every_message(live, tmp_path):
     again = subprocess.run([str(REPO / "scripts" / "foxglove_bag.sh"), str(out / "bag"),
                             "--out", str(copy)], capture_output=True, text=True, timeout=600)
     assert again.returncode == 2 and len(again.stderr.strip().splitlines()) == 1
+
+
+def test_an_unpaced_composed_live_run_equals_the_core_bit_for_bit(tmp_path):
+    """--live --pace 0 --composed: foxglove_node in the one process changes no number."""
+    require_ros()
+    from dps_loop.core import run_core
+    from dps_loop.scenario import scenario
+    out = tmp_path / "run"
+    res = subprocess.run([RUN_CASE, "--live", "--port", str(free_port()), "--pace", "0",
+                          "--composed", "--duration", "30", "--out", str(out)],
+                         env=ros_env(fresh_domain()), capture_output=True, text=True,
+                         timeout=TIMEOUT_S)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    bag = _bag(out, "/state")
+    core = run_core(scenario(1), "rafc", [0], n_steps=300)
+    np.testing.assert_array_equal(bag["eta"], core["eta"][0][bag["step"].astype(int)])
+    assert "forwarded: {" in (out / "logs" / "composed.log").read_text()
 
 
 @pytest.mark.parametrize("args, needle", [

@@ -8,7 +8,7 @@
 // only foxglove.websocket.v1 is refused; with foxglove.sdk.v1 it lists the channels,
 // subscribes /state, /controller/status, /reference and /scene/transforms and decodes them with
 // the advertised ros2msg schemas; reads /rafc_node.kappa, sets KAPPA and then -1 (refused:
-// an error status), watching delta_rc / s; advertises /setpoint (cdr, geometry_msgs/msg/
+// an error status), watching delta_rc / s, and wn = [0.2, 0, 0.1] (refused); advertises /setpoint (cdr, geometry_msgs/msg/
 // PoseStamped, written with the schema the server advertised for /path) and publishes one,
 // then watches /reference until its target is the setpoint. Everything it saw goes to OUT.json.
 // count: subscribes every channel as it appears for SECONDS and writes, per topic, the
@@ -140,6 +140,10 @@ async function check() {
   c.client.setParameters([{ name: "/rafc_node.kappa", value: -1 }], "set-bad");
   report.kappa_bad = (await until("the refused set's answer",
     () => c.params.find((p) => p.id === "set-bad"))).parameters;
+  c.client.setParameters([{ name: "/rafc_node.wn", value: [0.2, 0.0, 0.1] }], "set-bad-wn");
+  report.wn_bad = (await until("the refused vector's answer",
+    () => c.params.find((p) => p.id === "set-bad-wn"))).parameters;
+  await until("two error statuses", () => c.statuses.filter((s) => s.level === 2).length >= 2);
   report.statuses = c.statuses;
   report.steps.push("parameters");
 
