@@ -229,6 +229,12 @@ def test_a_setpoint_from_the_client_moves_the_reference_and_is_recorded(live):
     assert not np.any(np.all(ref["eta_target"][~at][:, :2] == [x, y], axis=1))
     log = (out / "logs" / "waypoint.log").read_text()
     assert f"held from step {sp['first_step']}" in log
+    # ENU (east 10, north 60, facing east) from the view frame is NED (60, 10, 90 deg); the
+    # frame 'map' before it was refused with a warning and changed nothing
+    enu = report["setpoint_enu"]
+    assert enu["target"] == [60.0, 10.0, pytest.approx(math.pi / 2, abs=1e-12)]
+    assert "refused setpoint in frame 'map'" in log
+    assert f"held from step {enu['first_step']}" in log
 
 
 def test_scene_transforms_follow_the_state(live):
@@ -342,3 +348,14 @@ def test_a_port_in_use_is_one_line_and_exit_2():
     assert res.returncode == 2, res.stderr
     last = res.stderr.strip().splitlines()[-1]
     assert last.startswith("foxglove_node: parameter 'port'") and str(port) in last, last
+
+
+def test_foxglove_bag_help_and_bad_input_are_one_screen_or_one_line(tmp_path):
+    script = str(REPO / "scripts" / "foxglove_bag.sh")
+    res = subprocess.run([script, "--help"], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0 and "scripts/foxglove_bag.sh BAG" in res.stdout
+    assert "setup:" not in res.stdout + res.stderr
+    res = subprocess.run([script, str(tmp_path / "no_bag")], capture_output=True, text=True,
+                         timeout=300)
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert "no_bag" in res.stderr

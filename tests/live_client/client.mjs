@@ -170,6 +170,16 @@ async function check() {
   report.setpoint = { sent_after_step: sentAfter, first_step: first,
     target: Array.from(reached.msg.eta_target), eta_d_first: Array.from(at(first).msg.eta_d),
     eta_d_later: Array.from(at(first + 50).msg.eta_d) };
+  // a setpoint in a frame the waypoint node refuses, then one in the ENU view frame `odom`
+  // (what the 3D panel's pose tool sends): east 10 m, north 60 m, facing east
+  for (const frame of ["map", "odom"]) {
+    const msg = { header: { stamp: { sec: 0, nanosec: 0 }, frame_id: frame },
+      pose: { position: { x: 10, y: 60, z: 0 }, orientation: { x: 0, y: 0, z: 0, w: 1 } } };
+    c.client.sendMessage(id, writer.writeMessage(msg));
+  }
+  const enu = await until("the reference to take the ENU setpoint", () => refs.find(
+    (m) => m.msg.step > first && m.msg.eta_target[0] === 60 && m.msg.eta_target[1] === 10));
+  report.setpoint_enu = { first_step: enu.msg.step, target: Array.from(enu.msg.eta_target) };
   report.steps.push("setpoint");
 
   report.channels = [...c.channels.values()].map((ch) => ({ topic: ch.topic,
