@@ -222,11 +222,13 @@ def test_a_setpoint_from_the_client_moves_the_reference_and_is_recorded(live):
     near = math.hypot(sp["eta_d_later"][0] - x, sp["eta_d_later"][1] - y)
     assert near < far - 0.5                           # the reference model moves towards it
     recorded = _bag(out, "/setpoint")
-    assert recorded["pose.position.x"].tolist() == [x] and recorded["frame_id"][0] == "odom_ned"
+    assert recorded["pose.position.x"].tolist() == [x, 10.0, 10.0]      # every one recorded
+    assert recorded["frame_id"].tolist() == ["odom_ned", "map", "odom"]
     ref = _bag(out, "/reference")
-    at = ref["step"] >= sp["first_step"]
+    at = (ref["step"] >= sp["first_step"]) & (ref["step"] < report["setpoint_enu"]["first_step"])
     assert np.all(ref["eta_target"][at][:, :2] == [x, y])
-    assert not np.any(np.all(ref["eta_target"][~at][:, :2] == [x, y], axis=1))
+    assert not np.any(np.all(ref["eta_target"][ref["step"] < sp["first_step"]][:, :2] == [x, y],
+                             axis=1))
     log = (out / "logs" / "waypoint.log").read_text()
     assert f"held from step {sp['first_step']}" in log
     # ENU (east 10, north 60, facing east) from the view frame is NED (60, 10, 90 deg); the
