@@ -8,8 +8,9 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 dps_help_if_asked scripts/bench.sh bench/bench_args.py -- "$@"
 mode="$(dps_stdlib_python bench/bench_args.py "$@")" || exit 2
 sim_steps=87000; core_steps=3000; ctrl_steps=3000; loop_steps=10000; rec_seconds=10; alloc_steps=3000
+live_steps=5000; live_paced=300
 case "$mode" in
-  quick) sim_steps=20000; core_steps=1000; ctrl_steps=1000; loop_steps=3000; rec_seconds=5; alloc_steps=500;;
+  quick) sim_steps=20000; core_steps=1000; ctrl_steps=1000; loop_steps=3000; rec_seconds=5; alloc_steps=500; live_steps=1000; live_paced=100;;
   full) loop_steps=87000;;
 esac
 DPS_SETUP_QUIET=1 "$here/setup.sh"
@@ -34,5 +35,7 @@ export PYTHONOPTIMIZE=1
   python bench/bench_recorder.py --seconds "$rec_seconds"
   echo; echo "== thrust allocation per step, each QP solver (bench/bench_alloc.py --steps $alloc_steps)"
   python bench/bench_alloc.py --steps "$alloc_steps"
+  echo; echo "== live view cost (bench/bench_live.py --steps $live_steps --paced-steps $live_paced)"
+  python bench/bench_live.py --steps "$live_steps" --paced-steps "$live_paced"
 } 2>&1 | tee "$log"
 echo "bench.sh: results kept in $log"

@@ -1,7 +1,7 @@
 """replay: republish a recorded bag (rosbag2 directory or .mcap file) with its recorded timing.
 
     replay BAG [--rate R] [--clock] [--topics T ...] [--loop] [--start-offset S]
-               [--wait-subscribers N] [--wait-timeout S]
+               [--wait-subscribers N] [--wait-timeout S] [--live [--port N]]
 
 Messages are published as the recorded serialized bytes (no deserialization), in recorded
 order, each due at (log_time - first) / rate after the start on the wall clock, with the
@@ -9,9 +9,11 @@ message class of the recorded type (dps_common.topics.message_class) and the rec
 offered QoS (the suite's when none was recorded), history KEEP_ALL: a slow subscriber slows
 the replay rather than losing messages. ``--clock`` also publishes /clock with the recorded
 log times; ``--wait-subscribers N`` waits (at most ``--wait-timeout`` s) for N subscribers
-per publisher. At the end it waits (at most 30 s) until reliable subscribers have
+per publisher; ``--live`` also serves the replay to Foxglove with the 3D scene
+(dps_tools.live_server; playback begins once a client has subscribed, the server stays up
+after the end). At the end it waits (at most 30 s) until reliable subscribers have
 acknowledged every message. Bad input: one line, exit 2; SIGINT/SIGTERM: exit 0. Every
-option: docs/bags.md.
+option: docs/bags.md, docs/live.md.
 """
 import faulthandler
 import math
@@ -23,6 +25,7 @@ from dps_bag import BagError, one_line, open_bag, resolve_topic
 from dps_common.cli import UsageError, interrupt_on_signals
 from dps_common.topics import SUITE_TOPICS, message_class, publisher_qos
 
+from dps_tools.live_server import DEFAULT_PORT, LiveServer
 from dps_tools.recorder_node import suite_key
 from dps_tools.replay_args import build_parser
 
@@ -33,6 +36,10 @@ ACK_TIMEOUT_S = 120.0   # longest wait at the end for subscribers to acknowledge
 def parse_args(argv):
     """Parse the replay options (UsageError with one line for a bad value)."""
     args = build_parser().parse_args(argv)
+    if args.port is not None and not args.live:
+        raise UsageError("--port is an option of --live")
+    if args.port is not None and not 0 <= args.port <= 65535:
+        raise UsageError(f"--port {args.port}: must be in 0..65535")
     if not math.isfinite(args.rate) or args.rate <= 0:
         raise UsageError(f"--rate {args.rate:g}: must be a finite number > 0")
     if not math.isfinite(args.start_offset) or args.start_offset < 0:
@@ -123,12 +130,14 @@ def _stamp(msg_time, ns):
 def _replay(args, argv_ros):
     import rclpy
     from rclpy.duration import Duration
+    from rclpy.serialization import serialize_message
     from rclpy.signals import SignalHandlerOptions
 
 
     source, selected, first = _plan(args)
     rclpy.init(args=argv_ros, signal_handler_options=SignalHandlerOptions.NO)
     published = 0
+    viewer = None
     try:
         node = rclpy.create_node("replay")
         pubs = {topic: node.create_publisher(message_class(msgtype), topic,
@@ -151,6 +160,8 @@ def _replay(args, argv_ros):
                 print(f"{NAME}: warning: fewer than {args.wait_subscribers} subscriber(s) after "
                       f"{args.wait_timeout:g} s on {', '.join(short)}; publishing anyway",
                       file=sys.stderr, flush=True)
+        if args.live:
+            viewer = _open_viewer(args, selected, clock_pub is not None)
         print(f"{NAME}: {args.bag}: {len(pubs)} topic(s) from +{args.start_offset:g} s at rate "
               f"{args.rate:g}{' with /clock' if clock_pub else ''}"
               f"{' (loop)' if args.loop else ''}", flush=True)
@@ -166,7 +177,11 @@ def _replay(args, argv_ros):
                     _stamp(clock_msg.clock, stamp)
                     _publish(clock_pub, clock_msg)
                     last_clock = stamp
+                    if viewer is not None:
+                        viewer.forward("/clock", CLOCK_TYPE, serialize_message(clock_msg))
                 _publish(pubs[topic], bytes(data))
+                if viewer is not None:
+                    viewer.forward(topic, selected[topic][0], data)
                 published += 1
             if not args.loop:
                 break
@@ -177,6 +192,10 @@ def _replay(args, argv_ros):
         pending = list(waiting)
         while pending and time.monotonic() < deadline:
             pending = [p for p in pending if not p.wait_for_all_acked(Duration(seconds=0.05))]
+        if viewer is not None:
+            print(f"{NAME}: replay done; the live view stays up until Ctrl-C", flush=True)
+            while True:
+                time.sleep(0.2)
     except KeyboardInterrupt:
         pass
     finally:
@@ -184,12 +203,40 @@ def _replay(args, argv_ros):
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         print(f"{NAME}: published {published} message(s)", flush=True)
+        if viewer is not None:
+            forwarded = {t: n for t, n in viewer.forwarded.items() if n}
+            print(f"{NAME}: live view forwarded {forwarded}", flush=True)
+            viewer.close()
         source.close()
         try:
             rclpy.shutdown()
         except Exception:  # noqa: BLE001
             pass
     return 0
+
+
+CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
+LIVE_SETTLE_S = 1.0   # after a client's first subscription, time for its others (wall s)
+
+
+def _open_viewer(args, selected, own_clock):
+    """Start the live server, advertise the replay's topics, wait for a client's subscription."""
+    port = DEFAULT_PORT if args.port is None else args.port
+    try:
+        viewer = LiveServer(port=port, name=f"DPS replay of {args.bag}", scene_mode="always")
+    except Exception as exc:  # noqa: BLE001 - the SDK's error for a port it cannot bind
+        raise UsageError(f"--port {port}: cannot serve on 127.0.0.1:{port}: "
+                         f"{one_line(exc)}") from None
+    for topic, (msgtype, _) in selected.items():
+        viewer.advertise(topic, msgtype)
+    if own_clock:
+        viewer.advertise("/clock", CLOCK_TYPE)
+    print(f"{NAME}: live view on ws://{viewer.host}:{viewer.port}: waiting for a client to "
+          f"subscribe (Foxglove: Open connection -> Foxglove WebSocket)", flush=True)
+    while not any(viewer.subscriptions.values()):
+        time.sleep(0.05)
+    time.sleep(LIVE_SETTLE_S)
+    return viewer
 
 
 class PublishError(RuntimeError):

@@ -7,6 +7,8 @@ import argparse
 
 from dps_common.cli import OneLineParser
 
+from dps_tools.live_args import add_replay_arguments
+
 EPILOG = """\
 Messages are published as the recorded bytes, in recorded order, on the recorded QoS,
 history KEEP_ALL (a slow subscriber slows the replay down rather than losing messages).
@@ -35,4 +37,5 @@ def build_parser(prog="replay"):
                         help="wait for N subscribers on every publisher before publishing")
     parser.add_argument("--wait-timeout", type=float, default=10.0, metavar="S",
                         help="longest wait for subscribers (s)")
+    add_replay_arguments(parser)
     return parser

@@ -5,13 +5,14 @@
 Starts recorder_node, the controller, waypoint_node and plant_node as separate processes
 (no ros2 launch; ``--composed``: one ``composed`` process holding them all), plus the
 stages the options ask for (sensor_node and observer_node with ``--observer``,
-thrust_allocator with ``--thrusters`` and on case 3), each logging to DIR/logs/. Readiness
-comes from the ROS graph, progress from a best-effort /clock subscription; when the plant
-ends the others are stopped and the bag is scored (metrics.json, metrics.md, figures).
-``--controller external`` waits for a node of yours to publish ``tau``. A node that exits
-early is named with its exit status and the simulated time (exit 1), Ctrl-C keeps a
-complete bag (exit 130); either way the partial run is scored. Bad arguments: one line,
-exit 2. Every option, and what a run directory holds: docs/running.md.
+thrust_allocator with ``--thrusters`` and on case 3, foxglove_node with ``--live``:
+dps_tools.live), each logging to DIR/logs/. Readiness comes from the ROS graph, progress
+from a best-effort /clock subscription; when the plant ends the others are stopped and the
+bag is scored (metrics.json, metrics.md, figures). ``--controller external`` waits for a
+node of yours to publish ``tau``. A node that exits early is named with its exit status
+and the simulated time (exit 1), Ctrl-C keeps a complete bag (exit 130); either way the
+partial run is scored. Bad arguments: one line, exit 2. Every option, and what a run
+directory holds: docs/running.md; the live view: docs/live.md.
 """
 import math
 import os
@@ -34,7 +35,7 @@ from dps_control.paths import case_duration
 from dps_eval import score
 from dps_loop.scenario import scenario
 
-from dps_tools import run_record
+from dps_tools import live, run_record
 from dps_tools.run_case_args import EXTERNAL, build_parser
 from dps_tools.run_check import check_run
 
@@ -50,6 +51,7 @@ END_GRACE_S = 60.0    # a node ended cleanly: how long the plant may take to end
 def parse_args(argv):
     """Command line -> namespace; UsageError (one line) on bad input."""
     args = build_parser().parse_args(argv)
+    live.check(args)
     if args.case not in ("1", "2", "3"):
         raise UsageError(f"--case '{args.case}': must be 1, 2 or 3")
     args.case = int(args.case)
@@ -266,7 +268,7 @@ def node_commands(args, out):
     if args.observer:
         commands = observer_commands(commands, args, ros, executable,
                                      _fault_parameter(faults, "sensor"))
-    return commands
+    return live.with_viewer(commands, args, ros, executable)
 
 
 def process_commands(args, out):
@@ -554,6 +556,8 @@ def run(args, command="scripts/run_case.sh"):
               f"ROS_DOMAIN_ID={domain}; . scripts/env.sh; python "
               f"examples/user_pd_controller.py{remap}", flush=True)
 
+    if args.live:
+        print(f"{NAME}: {live.banner(args)}", flush=True)
     sup = Supervisor(args, out)
 
     def on_signal(signum, frame):

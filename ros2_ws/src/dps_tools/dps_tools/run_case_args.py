@@ -9,6 +9,8 @@ import argparse
 from dps_common.cli import OneLineParser
 from dps_control.laws import LAWS
 
+from dps_tools.live_args import add_run_arguments
+
 EXTERNAL = "external"     # --controller: the user's own node, started by the user
 
 DESCRIPTION = "The main job: run one case study through ROS 2 and record, score and plot it."
@@ -76,4 +78,5 @@ def build_parser(prog="run_case"):
                     help="without the standard-message mirrors odom and tau_wrench (neither "
                          "published nor recorded): fewer messages per step, the same "
                          "trajectories and metrics")
+    add_run_arguments(ap)
     return ap
