@@ -29,6 +29,12 @@ SAMPLES["SensorMeasurement"] = dict(step=13, gnss_valid=True, gnss_dropout=False
                                     position=[10.25, -4.5], gnss_std=0.0403,
                                     gyro_valid=False, gyro_dropout=True, heading=0.5,
                                     gyro_std=0.0047, tau=[1.0e5, -2.0e4, 3.0e6])
+SAMPLES["SelectorStatus"] = dict(step=18000, event="changeover", reason="heartbeat",
+                                 online="b", standby="", subject="a", held_steps=3,
+                                 changeovers=1, detail="no heartbeat of a for 0.312 s")
+SAMPLES["ControllerHeartbeat"] = dict(name="a", incarnation=2**63 + 12345, sequence=77,
+                                      last_step=-1, healthy=True, synced=False,
+                                      detail="rejoining")
 STAMP = (1234, 500000000)
 FRAME = "odom_ned"
 

@@ -32,6 +32,7 @@ setup(
             "waypoint_node = dps_control.waypoint_node:main",
             "thrust_allocator = dps_control.allocator_node:main",
             "observer_node = dps_control.observer_node:main",
+            "command_selector = dps_control.selector_node:main",
         ],
     },
 )

@@ -15,6 +15,10 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ThrusterState.msg"
   "msg/ThrustAllocation.msg"
   "msg/SensorMeasurement.msg"
+  "msg/SelectorStatus.msg"
+  "msg/ControllerHeartbeat.msg"
+  "msg/ControllerState.msg"
+  "srv/GetControllerState.srv"
   DEPENDENCIES std_msgs
 )
 

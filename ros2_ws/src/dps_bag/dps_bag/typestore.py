@@ -12,6 +12,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 DPS_TYPES = ("VesselState", "ControlForce", "Reference", "ControllerStatus", "EnvironmentForce",
              "ThrusterCommand", "ThrusterState", "ThrustAllocation")
 DPS_TYPES += ("SensorMeasurement",)   # sensor_node
+DPS_TYPES += ("SelectorStatus", "ControllerHeartbeat")   # a redundant controller pair
 
 
 def dps_msg_dir():

@@ -6,11 +6,14 @@ A scenario's ``faults:`` list (YAML) holds one mapping per fault::
       - {time_s: 1800, thruster: 2, mode: zero}               # fails to zero thrust for good
       - {time_s: 2000, until_s: 2600, thruster: 0, mode: stuck}  # sticks, recovers at 2600 s
       - {time_s: 1000, until_s: 1060, sensor: gnss, mode: dropout}
+      - {time_s: 1800, controller: a, mode: crash}            # one of a redundant pair
 
-``thruster`` is a 0-based index into the vessel's thruster list, ``sensor`` a sensor name;
-modes: thrusters ``zero`` (no thrust) or ``stuck`` (holds the thrust it had when it failed),
-sensors ``dropout`` (no measurement). A fault is active on ``[time_s, until_s)``
-(``until_s`` absent: to the end of the run).
+``thruster`` is a 0-based index into the vessel's thruster list, ``sensor`` a sensor name,
+``controller`` a member of a redundant controller pair (a or b); modes: thrusters ``zero``
+(no thrust) or ``stuck`` (holds the thrust it had when it failed), sensors ``dropout`` (no
+measurement), controllers ``crash`` (the process dies; no until_s), ``nonfinite`` (answers
+NaN), ``limits`` (answers beyond the limits), ``unhealthy`` (reports itself unhealthy).
+A fault is active on ``[time_s, until_s)`` (``until_s`` absent: to the end of the run).
 
 ROS nodes take the same list as a string-array parameter ``faults`` with one
 ``key=value ...`` string per fault (``format_fault`` / ``parse_fault``), e.g.
@@ -23,13 +26,20 @@ import math
 from dataclasses import dataclass
 from typing import Iterable, Mapping, Sequence
 
-__all__ = ["Fault", "FaultError", "THRUSTER_MODES", "SENSOR_MODES", "fault_from_mapping",
-           "faults_from_list", "parse_fault", "format_fault", "active", "thruster_faults",
-           "sensor_faults", "check_targets", "after_end"]
+__all__ = ["Fault", "FaultError", "THRUSTER_MODES", "SENSOR_MODES", "CONTROLLER_MODES",
+           "PAIR", "LIMITS_FACTOR", "fault_from_mapping", "faults_from_list", "parse_fault",
+           "format_fault", "active", "thruster_faults", "sensor_faults", "controller_faults",
+           "check_targets", "after_end"]
 
 THRUSTER_MODES = ("zero", "stuck")
 SENSOR_MODES = ("dropout",)
-_KEYS = ("time_s", "until_s", "thruster", "sensor", "mode")
+CONTROLLER_MODES = ("crash", "nonfinite", "limits", "unhealthy")
+#: the members of a redundant controller pair (controller faults name one)
+PAIR = ("a", "b")
+#: controller fault mode "limits": the answer is this multiple of tau_max
+LIMITS_FACTOR = 10.0
+_KEYS = ("time_s", "until_s", "thruster", "sensor", "controller", "mode")
+_TARGETS = ("thruster", "sensor", "controller")
 
 
 class FaultError(ValueError):
@@ -38,19 +48,23 @@ class FaultError(ValueError):
 
 @dataclass(frozen=True)
 class Fault:
-    """One fault: a thruster (index) or a sensor (name) in ``mode`` on [time_s, until_s)."""
+    """One fault of a thruster (index), sensor or controller (name) on [time_s, until_s)."""
 
     time_s: float
     mode: str
     thruster: int | None = None
     sensor: str | None = None
     until_s: float | None = None
+    controller: str | None = None
 
     @property
     def target(self):
-        """('thruster', index) or ('sensor', name)."""
-        return ("thruster", self.thruster) if self.thruster is not None else (
-            "sensor", self.sensor)
+        """('thruster', index), ('sensor', name) or ('controller', name)."""
+        if self.thruster is not None:
+            return ("thruster", self.thruster)
+        if self.controller is not None:
+            return ("controller", self.controller)
+        return ("sensor", self.sensor)
 
     def active(self, t):
         """Return True while the fault acts at time t (s)."""
@@ -84,10 +98,11 @@ def fault_from_mapping(entry: Mapping, where: str = "fault") -> Fault:
     if until is not None and not until > time_s:
         raise FaultError(f"{where}: until_s = {until:g} must be after time_s = {time_s:g}")
     mode = str(entry["mode"])
-    has_t, has_s = entry.get("thruster") is not None, entry.get("sensor") is not None
-    if has_t == has_s:
-        raise FaultError(f"{where}: give exactly one of thruster (an index) or sensor (a name)")
-    if has_t:
+    given = [k for k in _TARGETS if entry.get(k) is not None]
+    if len(given) != 1:
+        raise FaultError(f"{where}: give exactly one of thruster (an index), sensor (a name) "
+                         f"or controller (a or b)")
+    if given[0] == "thruster":
         idx = entry["thruster"]
         if isinstance(idx, bool) or not isinstance(idx, int) and not (
                 isinstance(idx, str) and idx.isdigit()):
@@ -95,17 +110,25 @@ def fault_from_mapping(entry: Mapping, where: str = "fault") -> Fault:
         idx = int(idx)
         if idx < 0:
             raise FaultError(f"{where}: thruster = {idx} must be a thruster index >= 0")
-        if mode not in THRUSTER_MODES:
-            raise FaultError(f"{where}: mode = {mode!r} for a thruster must be one of "
-                             f"{', '.join(THRUSTER_MODES)}")
+        _mode(where, mode, "a thruster", THRUSTER_MODES)
         return Fault(time_s=time_s, mode=mode, thruster=idx, until_s=until)
-    name = str(entry["sensor"]).strip()
+    name = str(entry[given[0]]).strip()
     if not name:
-        raise FaultError(f"{where}: sensor = '' must name a sensor")
-    if mode not in SENSOR_MODES:
-        raise FaultError(f"{where}: mode = {mode!r} for a sensor must be one of "
-                         f"{', '.join(SENSOR_MODES)}")
-    return Fault(time_s=time_s, mode=mode, sensor=name, until_s=until)
+        raise FaultError(f"{where}: {given[0]} = '' must name a {given[0]}")
+    if given[0] == "sensor":
+        _mode(where, mode, "a sensor", SENSOR_MODES)
+        return Fault(time_s=time_s, mode=mode, sensor=name, until_s=until)
+    _mode(where, mode, "a controller", CONTROLLER_MODES)
+    if mode == "crash" and until is not None:
+        raise FaultError(f"{where}: a crash has no until_s (the supervisor restarts the "
+                         f"controller, which takes the online one's state)")
+    return Fault(time_s=time_s, mode=mode, controller=name, until_s=until)
+
+
+def _mode(where, mode, what, modes):
+    if mode not in modes:
+        raise FaultError(f"{where}: mode = {mode!r} for {what} must be one of "
+                         f"{', '.join(modes)}")
 
 
 def faults_from_list(entries: Iterable | None, where: str = "faults") -> tuple[Fault, ...]:
@@ -153,12 +176,19 @@ def sensor_faults(faults: Sequence[Fault], sensor: str | None = None) -> list[Fa
     return [f for f in faults if f.sensor is not None and (sensor is None or f.sensor == sensor)]
 
 
+def controller_faults(faults: Sequence[Fault], name: str | None = None) -> list[Fault]:
+    """Return the controller faults of a list (of one controller when ``name`` is given)."""
+    return [f for f in faults if f.controller is not None and (name is None or
+                                                                f.controller == name)]
+
+
 def check_targets(faults: Sequence[Fault], thrusters: int | None = None,
-                  sensors: Sequence[str] | None = None) -> None:
+                  sensors: Sequence[str] | None = None,
+                  controllers: Sequence[str] | None = None) -> None:
     """Raise a one-line ValueError for a fault whose target does not exist.
 
     ``thrusters``: the layout's thruster count m (indices 0..m-1 exist); ``sensors``: the
-    sensor names. A kind given as None is not checked.
+    sensor names; ``controllers``: the pair's names. A kind given as None is not checked.
     """
     for f in faults:
         if thrusters is not None and f.thruster is not None and not 0 <= f.thruster < thrusters:
@@ -167,6 +197,10 @@ def check_targets(faults: Sequence[Fault], thrusters: int | None = None,
         if sensors is not None and f.sensor is not None and f.sensor not in sensors:
             raise ValueError(f"fault {format_fault(f)!r}: unknown sensor {f.sensor!r}; the "
                              f"sensors are {', '.join(sensors)}")
+        if controllers is not None and f.controller is not None and \
+                f.controller not in controllers:
+            raise ValueError(f"fault {format_fault(f)!r}: unknown controller "
+                             f"{f.controller!r}; the pair is {', '.join(controllers)}")
 
 
 def after_end(faults: Sequence[Fault], end_s: float) -> Fault | None:

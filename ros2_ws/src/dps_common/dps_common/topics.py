@@ -21,6 +21,7 @@ import importlib
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from dps_common import stamps
+from dps_common.faults import PAIR
 
 STATE = "state"
 TAU = "tau"
@@ -113,3 +114,24 @@ SUITE_TOPICS.update({
     STATE_ESTIMATE: ("dps_msgs/msg/VesselState", publisher_qos),
     BIAS_ESTIMATE: ("geometry_msgs/msg/WrenchStamped", publisher_qos),
 })
+
+# a redundant controller pair (dps_control selector_node, redundancy_node): each member in
+# its own namespace controller_<name> publishes tau and controller/heartbeat there and
+# serves controller/get_state; the selector forwards the online one's tau and status
+SELECTOR_STATUS = "selector/status"
+HEARTBEAT = "controller/heartbeat"
+STATE_SERVICE = "controller/get_state"
+PAIR_NAMES = PAIR
+
+
+def pair_namespace(name):
+    """Namespace (relative) of the pair member ``name``: ``controller_a``, ``controller_b``."""
+    return f"controller_{name}"
+
+
+SUITE_TOPICS[SELECTOR_STATUS] = ("dps_msgs/msg/SelectorStatus", publisher_qos)
+for _name in PAIR_NAMES:
+    SUITE_TOPICS[f"{pair_namespace(_name)}/{TAU}"] = ("dps_msgs/msg/ControlForce",
+                                                     publisher_qos)
+    SUITE_TOPICS[f"{pair_namespace(_name)}/{HEARTBEAT}"] = ("dps_msgs/msg/ControllerHeartbeat",
+                                                           publisher_qos)

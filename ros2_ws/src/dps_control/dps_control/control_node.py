@@ -25,6 +25,11 @@ Parameters: `controller`, `dt`, `actuation`, the nominal vessel (`M`, `D`, `tau_
 `ros2 param set /rafc_node kappa 0.5` applies from the next step, a bad value is refused
 with its reason) and `hold_time_s`
 (live), `body_frame`. Everything else is read-only.
+
+In a redundant pair (`pair_name` a or b, namespace controller_a / controller_b) the node
+also publishes a heartbeat, serves its state and, restarted with `rejoin:=true`, takes the
+other member's state before it answers (dps_control.redundancy_node, which also applies the
+controller faults of `faults`).
 """
 
 from dataclasses import dataclass, make_dataclass
@@ -41,6 +46,7 @@ from geometry_msgs.msg import WrenchStamped
 from dps_control import laws
 from dps_control.controllers import CONTROLLERS, make_controller
 from dps_control.plugins import gains_class
+from dps_control.redundancy_node import PairMember
 
 MAX_PENDING = 10000  # bound on buffered unpaired states/references
 
@@ -73,7 +79,8 @@ def law_settings(default):
 class ControlNode(SuiteNode):
     """Thin ROS wrapper of dps_control.controllers (one vessel)."""
 
-    def __init__(self, default_controller="rafc", node_name=None, **node_kwargs):
+    def __init__(self, default_controller="rafc", node_name=None, shared_process=False,
+                 **node_kwargs):
         super().__init__(node_name or laws.node_name(default_controller), **node_kwargs)
         # which law (and so which gains) is known only once `controller` is read
         chosen = self.declare_parameter("controller", default_controller).value
@@ -83,7 +90,7 @@ class ControlNode(SuiteNode):
                                  f"{', '.join(CONTROLLERS)}")
         self.name = self.declare_settings(law_settings(chosen)).controller
         self.dt = self.declare_settings(Timing).dt
-        vessel = self.declare_settings(VesselConfig)
+        self.vessel = vessel = self.declare_settings(VesselConfig)
         self.settings = self.declare_settings(ControlNodeSettings, apply=self._set_node)
 
         def build(gains):
@@ -102,6 +109,7 @@ class ControlNode(SuiteNode):
         self.applied_step = -1  # last step whose attained force the law has taken
         self.states = {}
         self.references = {}
+        self.allocations = {}   # thrusters mode: attained force by step, until the law takes it
         self.last_step = None
         self.last_valid = None  # (t, tau, tau_cmd, saturated) of the last valid command
         self.rejected_states = 0
@@ -116,10 +124,12 @@ class ControlNode(SuiteNode):
             self.create_subscription(ThrustAllocation, topics.THRUST_ALLOCATION,
                                      self.on_allocation, qos_in)
         self.tau_msg = ControlForce()
+        self.tau_msg_step = None   # the step tau_msg answers (a repeat gets it again)
         self.status_msg = ControllerStatus()
         self.status_msg.controller = self.name
         self.wrench_msg = WrenchStamped()
         self.wrench_msg.header.frame_id = self.settings.body_frame
+        self.pair = PairMember(self, shared_process)
         self.get_logger().info(f"controller {self.name} ready (dt={self.dt} s); waiting for "
                                f"'{topics.STATE}' and '{topics.REFERENCE}'")
 
@@ -138,7 +148,7 @@ class ControlNode(SuiteNode):
         answer it did not get).
         """
         if self.last_step is not None and msg.step <= self.last_step:
-            if msg.step == self.last_step:
+            if msg.step == self.last_step and self.tau_msg_step == msg.step:
                 self.repeated += 1
                 self.pub_tau.publish(self.tau_msg)
             return
@@ -155,18 +165,31 @@ class ControlNode(SuiteNode):
         self.drain()
 
     def on_allocation(self, msg):
-        """Thrusters mode: the law takes the attained force of the step it last answered."""
-        if self.last_step is None or msg.step != self.last_step or \
-                msg.step <= self.applied_step:
-            return          # a repeat, or not an answer to our last command
+        """Thrusters mode: the law takes the attained force of the step it last answered.
+
+        Kept by step until then (a controller catching up after a rejoin takes them later).
+        """
+        if msg.step <= self.applied_step or msg.step in self.allocations:
+            return          # a repeat
         tau = np.array(msg.tau_allocated, dtype=float)
         if not np.all(np.isfinite(tau)):
             self.fail(f"thrusters/allocation of step {msg.step}: tau_allocated is not finite "
                       f"({tau.tolist()})")
             return
-        self.controller.applied(tau)
-        self.applied_step = msg.step
+        self.allocations[msg.step] = tau
+        self.take_allocation()
         self.drain()
+
+    def take_allocation(self):
+        """Give the law the attained force of the step it answered last, once it is there."""
+        last = self.last_step
+        if last is not None and self.applied_step < last and last in self.allocations:
+            self.controller.applied(self.allocations.pop(last))
+            self.applied_step = last
+        for k in [k for k in self.allocations if k <= self.applied_step]:
+            del self.allocations[k]
+        while len(self.allocations) > MAX_PENDING:
+            del self.allocations[min(self.allocations)]
 
     def _ready(self, step):
         """Thrusters mode: state k waits for the allocation of step k - 1."""
@@ -175,9 +198,11 @@ class ControlNode(SuiteNode):
     def drain(self):
         """Answer every state whose reference is there, in ascending step order."""
         for step in sorted(k for k in self.states if k in self.references):
-            if not self._ready(step):
+            if not self._ready(step) or not self.pair.may_answer():
                 break
             self.answer(self.states.pop(step), self.references.pop(step))
+            if self.thrusters:
+                self.take_allocation()
         for buf in (self.states, self.references):
             while len(buf) > MAX_PENDING:
                 del buf[min(buf)]
@@ -192,6 +217,8 @@ class ControlNode(SuiteNode):
         is held for up to hold_time_s, zero after that.
         """
         t = topics.seconds_from_stamp(state.header.stamp)
+        if not self.pair.before_answer(state.step, t):
+            return
         eta, nu = np.array(state.eta), np.array(state.nu)
         eta_d, eta_d_dot = np.array(ref.eta_d), np.array(ref.eta_d_dot)
         if all(np.all(np.isfinite(a)) for a in (eta, nu, eta_d, eta_d_dot)):
@@ -213,13 +240,16 @@ class ControlNode(SuiteNode):
                 tau = tau_cmd = np.zeros(3)
                 sat = np.zeros(3, dtype=bool)
         self.last_step = state.step
+        tau, tau_cmd = self.pair.output(t, tau, tau_cmd)
         m = self.tau_msg
         m.header.stamp = state.header.stamp
         m.step = state.step
         m.tau = tau.tolist()
         m.tau_cmd = tau_cmd.tolist()
         m.saturated = [bool(v) for v in sat]
+        self.tau_msg_step = state.step
         self.pub_tau.publish(m)
+        self.pair.answered(state.step)
         every = self.settings.wrench_every
         if every and not state.step % every:
             w = self.wrench_msg

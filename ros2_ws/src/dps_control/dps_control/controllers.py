@@ -49,13 +49,15 @@ from dps_control.plugins import gains_class, law_class
 __all__ = [
     "CONTROLLERS", "DOFS", "PAPER_DELTA_MAX", "ATTAINED_TOL", "ControlOutput", "PDGains",
     "IntegralGains", "AdaptiveGains", "RobustAdaptiveGains", "gains_for", "make_controller",
-    "body_errors",
+    "body_errors", "STATE_VERSION",
 ]
 
 #: the registered laws (dps_control.laws), in table order
 CONTROLLERS = tuple(LAWS)
 #: Paper's projection bounds on the fuzzy consequents (N, N, N*m), section 4.3.
 PAPER_DELTA_MAX = (9.3435e6, 8.4121e6, 1.5025e7)
+#: Version of the state export_state() gives; import_state() refuses any other.
+STATE_VERSION = 1
 
 
 # --------------------------------------------------------------------------- helpers
@@ -300,8 +302,53 @@ class _Controller:
         self.gains = gains
 
     # -- to be specialised
+    #: names of the arrays that make the law's state (export_state / import_state)
+    state_fields = ()
+
     def reset(self):
         """Return to the initial state (theta(0), zero integrators)."""
+
+    def export_state(self):
+        """Return the law's state: {"version", "law", field: array copy} (plain numpy).
+
+        The fields (``state_fields``) are everything the next updates depend on: adaptive
+        parameters, integrators. With use_applied_force on and an update pending, the state
+        before that update (the pending step is not part of it).
+        """
+        out = {"version": STATE_VERSION, "law": self.name}
+        out.update({f: np.array(getattr(self, f), copy=True) for f in self.state_fields})
+        return out
+
+    def import_state(self, state):
+        """Take over ``state`` (export_state of a controller of the same law, batch, version).
+
+        A pending update is dropped. Anything else (another version or law, a missing,
+        extra, misshapen or non-finite array) raises a one-line ValueError and changes
+        nothing.
+        """
+        if state.get("version") != STATE_VERSION:
+            raise ValueError(f"{self.name}: state version {state.get('version')!r}, this "
+                             f"controller reads version {STATE_VERSION}")
+        if state.get("law") != self.name:
+            raise ValueError(f"{self.name}: the state is of law {state.get('law')!r}")
+        names = set(state) - {"version", "law"}
+        if names != set(self.state_fields):
+            raise ValueError(f"{self.name}: state arrays {sorted(names)}, expected "
+                             f"{sorted(self.state_fields)}")
+        new = {}
+        for f in self.state_fields:
+            old = getattr(self, f)
+            value = np.asarray(state[f])
+            if value.shape != old.shape or not np.isfinite(value).all():
+                raise ValueError(f"{self.name}: state {f!r} has shape {value.shape} (expected "
+                                 f"{old.shape}) or holds NaN/Inf")
+            cast = value.astype(old.dtype)
+            if not np.array_equal(cast, value):
+                raise ValueError(f"{self.name}: state {f!r} is not of type {old.dtype}")
+            new[f] = cast
+        for f, value in new.items():
+            setattr(self, f, value)
+        self._pending = None
 
     def _compute(self, eta, nu, eta_d, eta_d_dot):  # pragma: no cover - abstract
         raise NotImplementedError
@@ -391,6 +438,7 @@ class AFCController(_Controller):
     name = "afc"
     robust = False
     gains_class = AdaptiveGains
+    state_fields = ("theta", "n_blocked")
 
     def __init__(self, vessel, dt, batch, gains):
         super().__init__(vessel, dt, batch, gains)
@@ -502,6 +550,7 @@ class MCFController(_Controller):
 
     name = "mcf"
     gains_class = IntegralGains
+    state_fields = ("integral",)
 
     def __init__(self, vessel, dt, batch, gains):
         super().__init__(vessel, dt, batch, gains)
@@ -551,6 +600,7 @@ class PIDController(_Controller):
     name = "pid"
     uses_fuzzy = False
     gains_class = IntegralGains
+    state_fields = ("z",)
 
     def _derive(self, gains):
         super()._derive(gains)

@@ -51,8 +51,8 @@ class PathConfig:
     """Which path a run follows: a case of the paper or a file, and its tail."""
 
     path: str = setting("case1", "path: case1 (paper Table 3), case2 (Table 5), case3 "
-                        "(hold one pose: single-failure station keeping) or file",
-                        choices=("case1", "case2", "case3", "file"))
+                        "(hold one pose: single-failure station keeping), case4 (the same "
+                        "pose) or file", choices=("case1", "case2", "case3", "case4", "file"))
     path_file: str = setting("", "CSV or YAML path file (time_s, x_m, y_m, psi_deg), with "
                              "path:=file")
     tail_s: float = setting(TAIL_S, "time after the last waypoint until the path is "
@@ -118,22 +118,22 @@ def case3_path():
 
 
 def case_path(case):
-    """Path table of ``"case1"``, ``"case2"`` or ``"case3"``."""
+    """Path table of ``"case1"``, ``"case2"``, ``"case3"`` or ``"case4"`` (case 3's path)."""
     if case == "case1":
         return case1_path()
     if case == "case2":
         return case2_path()
-    if case == "case3":
+    if case in ("case3", "case4"):
         return case3_path()
-    raise ValueError(f"unknown case {case!r}; expected 'case1', 'case2' or 'case3'")
+    raise ValueError(f"unknown case {case!r}; expected 'case1', 'case2', 'case3' or 'case4'")
 
 
 def case_duration(case):
     """Run length of a case: last waypoint time plus the 300 s tail (8700 s, 11100 s).
 
-    Case 3 holds one pose for CASE3_DURATION_S (3600 s).
+    Cases 3 and 4 hold one pose for CASE3_DURATION_S (3600 s).
     """
-    if case == "case3":
+    if case in ("case3", "case4"):
         return CASE3_DURATION_S
     return float(case_path(case)[-1, 0] + TAIL_S)
 

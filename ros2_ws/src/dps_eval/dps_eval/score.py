@@ -24,6 +24,7 @@ from dps_common.thrusters import load_layout
 from dps_common.vessel import default_vessel
 
 from dps_eval import plots
+from dps_eval.changeover import changeover_markdown, changeover_metrics, events_from_messages
 from dps_eval.estimation import (
     add_core_observer_metrics,
     add_observer_metrics,
@@ -37,6 +38,7 @@ REQUIRED = ("state", "tau", "path")
 OPTIONAL = ("reference", "controller/status", "environment/force")  # figures, L2 gain
 THRUSTER_TOPICS = ("thrusters/state", "thrusters/allocation")      # thruster runs (case 3)
 OPTIONAL += ("state_estimate", "sensors/measurement")  # observer metrics, figure
+OPTIONAL += ("selector/status",)    # a redundant controller pair: the changeover
 
 
 def path_table(path_msg):
@@ -112,6 +114,8 @@ def load_run(bag):
         run["status"] = arrays_from_messages(data["controller/status"])
         run["info"].setdefault("controller", str(run["status"]["controller"][-1]))
     run.update(observer_run(data, run["step"]))
+    run["selector"] = (events_from_messages(data["selector/status"])
+                       if data.get("selector/status") else None)
     return run
 
 
@@ -206,6 +210,11 @@ def score_core_run(run, b, sc, **info):
     add_core_observer_metrics(run, b, metrics)
     if sc.actuation == "thrusters":
         metrics.update(core_station_metrics(run, sc, load_layout(sc.thrusters_file), b))
+    if "changeovers" in run:   # the states a step followed, as a bag is scored
+        k = len(run["eta_d"])
+        metrics["changeover"] = changeover_metrics(
+            run["t"][:k], run["eta"][b, :k], held_pose(sc.path, run["eta_d"]),
+            run["changeovers"][b])
     return metrics
 
 
@@ -247,6 +256,10 @@ def score_bag(bag, out_dir=None, case=None, controller=None, seed=None, wall_tim
     if run["thrusters"] is not None:
         metrics.update(thruster_scores(run, thrusters_file))
         metrics["thrusters_file"] = thrusters_file or ""
+    if run["selector"] is not None:
+        metrics["changeover"] = changeover_metrics(run["t"], run["eta"],
+                                                   held_pose(run["path"], run["eta_d"]),
+                                                   run["selector"])
     out = Path(out_dir) if out_dir else Path(bag).resolve().parent
     out.mkdir(parents=True, exist_ok=True)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, allow_nan=False) + "\n")
@@ -266,6 +279,8 @@ def metrics_markdown(metrics, title, paper=None):
     blocks = [f"# Metrics: {title}", markdown_table(metrics, paper=paper).strip("\n")]
     if "failure" in metrics:
         blocks.append(failure_table(metrics))
+    if "changeover" in metrics:
+        blocks.append(changeover_markdown(metrics["changeover"]))
     blocks.append(estimation_markdown(metrics).strip("\n"))
     return "\n\n".join(b for b in blocks if b)
 
@@ -336,7 +351,7 @@ def main(argv=None):
     ap = OneLineParser(prog="score", description="Score a recorded DPS run.")
     ap.add_argument("bag")
     ap.add_argument("--out")
-    ap.add_argument("--case", type=int, choices=(1, 2, 3))
+    ap.add_argument("--case", type=int, choices=(1, 2, 3, 4))
     ap.add_argument("--thrusters", help="thruster layout of the run (default: Northern "
                     "Clipper)")
     ap.add_argument("--controller")

@@ -13,6 +13,10 @@ same floating-point operations. Step k of the loop, and the stage that does each
    plant integrates step k; ``generalized``: the saturated tau_k applied directly to the
    hull (the paper's loop).
 
+With a redundant controller pair (``sc.redundant``, case 4) the selector's rules say whose
+answer step k forwards (dps_loop.redundancy.PairModel): always the law's, so the trajectory
+is that of one controller; the result has the selector's events (``changeovers``).
+
 A recorded lockstep run of the same scenario and seed therefore equals this run bit for
 bit (tests/test_control_node.py, tests/test_pipeline.py).
 """
@@ -23,6 +27,7 @@ from dps_control.controllers import make_controller
 from dps_control.paths import ReferenceGenerator
 from dps_sim.plant import Plant
 
+from dps_loop.redundancy import PairModel, check_pair_faults
 from dps_loop.stages import ACTUATIONS, MEASUREMENTS, make_stage
 
 __all__ = ["run_core"]
@@ -40,16 +45,19 @@ def run_core(sc, controller="rafc", seeds=(0,), n_steps=None, controller_params=
     saturated (B, n, 3), disturbance (B, n, 3) (the load d = wave + wind + current the plant
     applied at the start of step k, body frame N, N, N*m: M nu_dot + D nu = tau + d),
     eta_d, eta_d_dot, eta_target (n, 3), waypoint_index (n,), status entries
-    theta_min/max/norm, s, delta_rc (B, n, 3), and what the measurement and actuation
-    stages add.
+    theta_min/max/norm, s, delta_rc (B, n, 3), what the measurement and actuation
+    stages add and, with a redundant pair, ``changeovers`` (per vessel, the selector's
+    events as dicts: step, time_s, event, reason, online, standby, subject, held_steps).
     """
     seeds = [int(s) for s in np.atleast_1d(seeds)]
     n = sc.n_steps if n_steps is None else int(n_steps)
     B = len(seeds)
+    check_pair_faults(sc, sc.faults)
     make_plant = getattr(ACTUATIONS.get(sc.actuation), "make_plant", None)
     plant = make_plant(sc, seeds) if make_plant else Plant(sc.plant_config(), seeds)
+    v = VesselConfig()
+    pair = PairModel(sc, v.tau_min, v.tau_max, B) if sc.redundant else None
     if isinstance(controller, str):
-        v = VesselConfig()
         ctrl = make_controller(controller, v.M, v.D, v.tau_max, v.tau_min, dt=sc.dt,
                                batch=B, **(controller_params or {}))
     else:
@@ -82,6 +90,8 @@ def run_core(sc, controller="rafc", seeds=(0,), n_steps=None, controller_params=
         eta_c, nu_c = measure.observe(k, eta, nu, out)
         ref = gen.advance_to(k)
         res = ctrl.update(eta_c, nu_c, ref.eta_d, ref.eta_d_dot)
+        if pair is not None:
+            pair.step(k, res.tau)
         out["tau"][:, k], out["tau_cmd"][:, k], out["saturated"][:, k] = (
             res.tau, res.tau_cmd, res.saturated)
         out["eta_d"][k], out["eta_d_dot"][k] = ref.eta_d, ref.eta_d_dot
@@ -93,5 +103,7 @@ def run_core(sc, controller="rafc", seeds=(0,), n_steps=None, controller_params=
         out["disturbance"][:, k] = loads["wave"] + loads["wind"] + loads["current"]
     out["eta"][:, n] = observed_eta(plant.eta)
     out["nu"][:, n] = plant.nu
+    if pair is not None:
+        out["changeovers"] = pair.events
     return out
 

@@ -1,10 +1,11 @@
 """The paper's case studies as scenarios (spec section 5): path, duration, seas, stages (pure).
 
 ``scenario(case, **changes)`` returns case 1 (Table 3 path, Table 2 seas), case 2 (Table 5,
-+-20 % model uncertainty) or case 3 (single-failure station keeping on the thrusters, the
-worst thruster failing at 1800 s); a ``Scenario`` names everything ``dps_loop.core.run_core``
-and ``scripts/run_case.sh`` need to run it (the kinds of measurement and actuation stage of
-dps_loop.stages among them).
++-20 % model uncertainty), case 3 (single-failure station keeping on the thrusters, the
+worst thruster failing at 1800 s) or case 4 (the same station keeping with a redundant
+controller pair, the online controller crashing at 1800 s: DP-2 control failure); a
+``Scenario`` names everything ``dps_loop.core.run_core`` and ``scripts/run_case.sh`` need
+to run it (the kinds of measurement and actuation stage of dps_loop.stages among them).
 """
 from dataclasses import dataclass, field, replace
 
@@ -18,8 +19,8 @@ from dps_sim.environment import EnvironmentConfig
 from dps_sim.plant import PlantConfig
 from dps_sim.seastate import mean_load
 
-CASES = ("case1", "case2", "case3")
-#: Case 3: the worst single thruster fails at this time (s).
+CASES = ("case1", "case2", "case3", "case4")
+#: Case 3: the worst single thruster fails at this time (s); case 4: the online controller.
 CASE3_FAILURE_S = 1800.0
 
 
@@ -48,6 +49,7 @@ class Scenario:
     allocator: object = None                 # dps_control.allocation.AllocatorConfig or None
     sensors: object = None    # measurement "observer": SensorFigures (None: defaults)
     observer: object = None   # measurement "observer": ObserverConfig (None: defaults)
+    redundant: bool = False   # a redundant controller pair (dps_loop.redundancy)
 
     @property
     def n_steps(self):
@@ -69,9 +71,11 @@ def scenario(case, **changes):
     """
     key = case if isinstance(case, str) else f"case{int(case)}"
     if key not in CASES:
-        raise ValueError(f"unknown case {case!r}; expected 1, 2, 3, case1, case2 or case3")
+        raise ValueError(f"unknown case {case!r}; expected 1, 2, 3, 4 or case1 ... case4")
     if key == "case3":
         return case3_scenario(**changes)
+    if key == "case4":
+        return case4_scenario(**changes)
     base = Scenario(name=key, path=case_path(key), duration_s=float(case_duration(key)),
                     uncertainty=0.2 if key == "case2" else 0.0)
     return replace(base, **changes)
@@ -99,5 +103,14 @@ def case3_scenario(**changes):
     return replace(sc, faults=(Fault(time_s=CASE3_FAILURE_S, mode="zero", thruster=worst),))
 
 
+def case4_scenario(**changes):
+    """Case 4, DP-2 control failure: case 3's station keeping with a redundant controller pair.
 
-
+    The pose, seas, thrusters and 3600 s of case 3, every thruster intact; at t = 1800 s the
+    online controller (a) crashes and its standby (b) takes over. Keyword arguments replace
+    fields (``faults`` replaces the crash).
+    """
+    faults = changes.pop("faults", (Fault(time_s=CASE3_FAILURE_S, mode="crash",
+                                          controller="a"),))
+    sc = case3_scenario(**changes, faults=tuple(faults))
+    return replace(sc, name="case4", redundant=changes.get("redundant", True))

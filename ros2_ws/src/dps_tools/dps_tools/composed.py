@@ -24,6 +24,7 @@ from dps_control import laws
 from dps_control.allocator_node import ThrustAllocatorNode
 from dps_control.control_node import ControlNode
 from dps_control.observer_node import ObserverNode
+from dps_control.selector_node import SelectorNode
 from dps_control.waypoint_node import WaypointNode
 from dps_sim.plant_node import PlantNode
 from dps_sim.sensor_node import SensorNode
@@ -36,10 +37,14 @@ COMPONENTS = {
     "thrust_allocator": (ThrustAllocatorNode, {}),
     "sensor_node": (SensorNode, {}),
     "observer_node": (ObserverNode, {}),
+    "command_selector": (SelectorNode, {}),
     # one EventsExecutor for all (see recorder_node's "Executors")
     "recorder_node": (RecorderNode, {"events_executor": True}),
-    **{laws.node_name(c): (ControlNode, {"default_controller": c}) for c in laws.LAWS},
-    "control_node": (ControlNode, {"default_controller": "rafc", "node_name": "control_node"}),
+    # shared_process: a crash fault leaves the graph instead of killing the process
+    **{laws.node_name(c): (ControlNode, {"default_controller": c, "shared_process": True})
+       for c in laws.LAWS},
+    "control_node": (ControlNode, {"default_controller": "rafc", "node_name": "control_node",
+                                   "shared_process": True}),
 }
 NAME = "composed"
 

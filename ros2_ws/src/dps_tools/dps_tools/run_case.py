@@ -1,10 +1,10 @@
 """run_case: one case study through ROS 2, recorded, scored and plotted (scripts/run_case.sh).
 
-    run_case [--case 1|2|3] [--controller rafc|afc|fuzzy|mcf|pid|external] [--seed N]
+    run_case [--case 1|2|3|4] [--controller rafc|afc|fuzzy|mcf|pid|external] [--seed N]
              [--out DIR]
              [--realtime [FACTOR]] [--duration S] [--params FILE] [--raw-steps] [--composed]
              [--uncertainty U] [--observer] [--thrusters [FILE]] [--faults SPECS]
-             [--fail-at S] [--lean]
+             [--fail-at S] [--lean] [--redundant]
 
 Starts recorder_node, the controller, waypoint_node and plant_node as separate processes
 (no ros2 launch), each logging to DIR/logs/<name>.log. Readiness comes from the ROS graph:
@@ -38,6 +38,12 @@ sensor dropouts; on case 3 instead of its failure), so every campaign row has a 
 tau_wrench (plant_node odom_every:=0, the controller wrench_every:=0, not recorded): two
 messages fewer per step, the same trajectories and metrics. Ctrl-C stops every node, keeps
 a complete bag, scores it as partial and exits 130. Bad arguments: one line, exit 2.
+
+``--redundant`` runs two controllers of the law (controller_a, controller_b) and the
+command_selector between them and the plant (dps_tools.pair: a member whose process ends
+is restarted and rejoins); case 4 is case 3's station keeping with the pair and the online
+controller crashing at ``--fail-at`` s (default 1800 s), scored with metrics.json
+``changeover``. Controller faults (``controller=a mode=crash``) need the pair.
 """
 import math
 import os
@@ -59,6 +65,7 @@ from dps_control.controllers import CONTROLLERS
 from dps_control.paths import case_duration
 from dps_eval import score
 from dps_loop.scenario import scenario
+from dps_tools.pair import PairWatch, pair_commands, selector_command
 
 NAME = "run_case"
 POLL_S = 0.2          # supervisor loop period (wall time)
@@ -101,12 +108,16 @@ def parse_args(argv):
                     help="without the standard-message mirrors odom and tau_wrench (neither "
                          "published nor recorded): fewer messages per step, the same "
                          "trajectories and metrics")
+    ap.add_argument("--redundant", action="store_true",
+                    help="two controllers (controller_a, controller_b) and the command "
+                         "selector: a hot standby with bumpless changeover (case 4 has it)")
     args = ap.parse_args(argv)
-    if args.case not in ("1", "2", "3"):
-        raise UsageError(f"--case '{args.case}': must be 1, 2 or 3")
+    if args.case not in ("1", "2", "3", "4"):
+        raise UsageError(f"--case '{args.case}': must be 1, 2, 3 or 4")
     args.case = int(args.case)
-    if args.case != 3 and args.fail_at is not None:
-        raise UsageError("--fail-at is an option of --case 3")
+    args.redundant = args.redundant or args.case == 4
+    if args.case not in (3, 4) and args.fail_at is not None:
+        raise UsageError("--fail-at is an option of --case 3 and 4")
     if args.fail_at is not None and args.faults is not None:
         raise UsageError("--fail-at and --faults: give one (--faults replaces case 3's "
                          "failure)")
@@ -118,7 +129,7 @@ def parse_args(argv):
                              f">= 0") from None
         if not (math.isfinite(args.fail_at) and args.fail_at >= 0):
             raise UsageError(f"--fail-at '{args.fail_at:g}': must be a number of seconds >= 0")
-    args.actuation = "thrusters" if args.case == 3 or args.thrusters is not None else \
+    args.actuation = "thrusters" if args.case in (3, 4) or args.thrusters is not None else \
         "generalized"
     if args.thrusters:
         if not Path(args.thrusters).is_file():
@@ -134,6 +145,9 @@ def parse_args(argv):
     if args.controller == EXTERNAL and args.composed:
         raise UsageError("--composed with --controller external: your controller is a process "
                          "of its own, so the run's nodes are too (leave out --composed)")
+    if args.controller == EXTERNAL and args.redundant:
+        raise UsageError("--redundant with --controller external: the pair is two controllers "
+                         "of the suite's laws (leave out --redundant)")
     if not args.seed.isdigit():
         raise UsageError(f"--seed '{args.seed}': must be a non-negative integer")
     args.seed = int(args.seed)
@@ -188,10 +202,13 @@ def _faults(args):
         if f.sensor is not None and not args.observer:
             raise UsageError(f"--faults '{faultlib.format_fault(f)}': a sensor fault needs "
                              f"the sensors in the loop (--observer)")
+        if f.controller is not None and not args.redundant:
+            raise UsageError(f"--faults '{faultlib.format_fault(f)}': a controller fault "
+                             f"needs the redundant pair (--redundant or --case 4)")
     try:
         if args.actuation == "thrusters":
             faultlib.check_targets(faults, thrusters=load_layout(args.thrusters or "").m)
-        faultlib.check_targets(faults, sensors=SENSORS)
+        faultlib.check_targets(faults, sensors=SENSORS, controllers=faultlib.PAIR)
     except ValueError as exc:
         raise UsageError(f"--faults: {' '.join(str(exc).split())}") from None
     return faults
@@ -206,8 +223,9 @@ def executable(package, name):
 def thruster_setup(args):
     """Thrusters in the loop: (scenario, plant_node parameters, layout parameters) for args.
 
-    Case 3 fails its worst thruster at ``--fail-at`` (default 1800 s) unless ``--faults``
-    gives the faults; cases 1 and 2 (``--thrusters``) run with ``--faults`` or none.
+    Case 3 fails its worst thruster, case 4 crashes controller a, at ``--fail-at`` (default
+    1800 s) unless ``--faults`` gives the faults; cases 1 and 2 (``--thrusters``) run with
+    ``--faults`` or none.
     """
     changes = {"thrusters_file": args.thrusters or "", "actuation": "thrusters"}
     if args.faults is not None:
@@ -288,6 +306,8 @@ def node_commands(args, out):
         tags.append("actuation=thrusters")
     if faults:
         tags.append("faults=" + "; ".join(map(format_fault, faults)))
+    if args.redundant:
+        tags.append("redundant=true")
     recorded = []
     if args.lean:
         lean = lean_arguments()
@@ -295,6 +315,9 @@ def node_commands(args, out):
         plant_extra += lean["plant"]
         ctrl_extra += lean["controller"]
         recorded = lean["recorder"]
+    # the plant starts once `state` has these readers: recorder, waypoint, controller (or
+    # the sensors, the controller reading state_estimate), or both members and the selector
+    subscribers = 5 if args.redundant and not args.observer else 3
     nodes = [
         ("recorder", "recorder_node",
          [executable("dps_tools", "recorder_node"), *ros, "-p", f"output:={out / 'bag'}",
@@ -310,10 +333,13 @@ def node_commands(args, out):
          [executable("dps_sim", "plant_node"), *ros, "-p", f"mode:={mode}",
           "-p", f"rate:={args.rate or 1.0}", "-p", f"seed:={args.seed}",
           "-p", f"duration_s:={args.duration}", "-p", f"uncertainty:={uncertainty}",
-          "-p", "wait_for_subscribers:=3", *plant_extra]),
+          "-p", f"wait_for_subscribers:={subscribers}", *plant_extra]),
     ]
     if args.controller == EXTERNAL:           # the user starts it
         nodes = [n for n in nodes if n[0] != "controller"]
+    if args.redundant:                         # the pair and its selector instead
+        nodes = (nodes[:1] + pair_commands(nodes[1][2], ctrl, args, faults, out)
+                 + [selector_command(executable, ros, args, args.lean)] + nodes[2:])
     commands = nodes[:-1] + alloc + nodes[-1:]
     if args.observer:
         commands = observer_commands(commands, args, ros, executable,
@@ -363,6 +389,9 @@ class Supervisor:
         self.held = None         # external controller: the plant, started once it is in
         self.sim_t = 0.0
         self.ros = None
+        self.commands = {}       # label -> command (a restarted pair member's changes)
+        self.pair = PairWatch(self, lambda text: print(f"{NAME}: {text}", flush=True)) \
+            if args.redundant and not args.composed else None
 
     # -- processes
     def start_all(self, hold_plant=False):
@@ -372,9 +401,10 @@ class Supervisor:
         for label, node_names, cmd in commands[:-1] if hold_plant else commands:
             self._start(label, node_names, cmd)
 
-    def _start(self, label, node_names, cmd):
+    def _start(self, label, node_names, cmd, append=False):
         log = self.out / "logs" / f"{label}.log"
-        with open(log, "wb") as handle:
+        self.commands[label] = cmd
+        with open(log, "ab" if append else "wb") as handle:
             proc = subprocess.Popen(cmd, stdout=handle, stderr=subprocess.STDOUT,
                                     stdin=subprocess.DEVNULL)
         self.procs.append((label, node_names, proc, log))
@@ -473,15 +503,22 @@ class Supervisor:
 
     def missing_nodes(self):
         """Node names of the run not (yet) in the ROS graph (and, external: 'your controller')."""
-        present = {name for name, ns in self.ros.get_node_names_and_namespaces()}
+        graph = self.ros.get_node_names_and_namespaces()
+        present = {name for name, _ in graph} | {f"{ns.rstrip('/')}/{name}"
+                                                 for name, ns in graph}
         missing = [n for _, names, _, _ in self.procs for n in names if n not in present]
         if self.args.controller == EXTERNAL and self.ros.count_publishers(TAU_TOPIC) == 0:
             missing.append(f"your controller (a node publishing {TAU_TOPIC[1:]})")
         return missing
 
     def dead(self):
-        """(label, node names, exit code, log) of the first process that has exited, or None."""
+        """(label, node names, exit code, log) of the first process that has exited, or None.
+
+        A pair member the PairWatch gave up on (with the other one running) is not counted.
+        """
         for label, node_names, proc, log in self.procs:
+            if self.pair is not None and label in self.pair.out:
+                continue
             if proc.poll() is not None:
                 return label, node_names, proc.returncode, log
         return None
@@ -526,6 +563,10 @@ class Supervisor:
             if plant.poll() is not None:
                 return None if plant.returncode == 0 else (label, names, plant.returncode,
                                                            log)
+            if self.pair is not None:
+                lost = self.pair.check()
+                if lost is not None:
+                    return lost
             gone = self.dead()
             if gone is not None and gone[2] == 0:
                 # a node that ended cleanly: the run's end can reach it before the plant's
