@@ -4,15 +4,19 @@
 # DDS ping-pong floor, recorder throughput, thrust allocation per QP solver. Every comparison
 # is measured side by side in this one run. Output: a table per benchmark and a
 # 'BENCH_JSON {...}' line each; all of it is also written to runs/bench/<timestamp>.txt.
-#   scripts/bench.sh [--quick] [--full]
+#   scripts/bench.sh [--quick] [--full] [--soak [bench/soak.py options]]
 #     --quick  fewer steps (about 3 min); --full  a full 87,000-step case 1 through ROS
+#     --soak   only the soak, niced: case 2 repeated to 24 h simulated through ROS, recorded,
+#              the redundant pair (bench/soak.py --hours H --single ...; hours of wall time)
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 sim_steps=87000; core_steps=3000; ctrl_steps=3000; loop_steps=10000; rec_seconds=10; alloc_steps=3000
-if [ "$#" -gt 1 ]; then
+soak=0
+if [ "${1:-}" = "--soak" ]; then soak=1; shift; fi
+if [ "$soak" = 0 ] && [ "$#" -gt 1 ]; then
   echo "bench.sh: one option at most, got '$*' (use --quick or --full)" >&2; exit 2
 fi
-case "${1:-}" in
+[ "$soak" = 1 ] || case "${1:-}" in
   --quick) sim_steps=20000; core_steps=1000; ctrl_steps=1000; loop_steps=3000; rec_seconds=5; alloc_steps=500;;
   --full) loop_steps=87000;;
   -h|--help) awk 'NR > 1 && /^#/ {sub(/^# ?/, ""); print; next} NR > 1 {exit}' "$0"; exit 0;;
@@ -28,6 +32,12 @@ log="runs/bench/$(date +%Y%m%d-%H%M%S).txt"
 # Nodes run with PYTHONOPTIMIZE=1 as in scripts/run_case.sh (skips the generated message
 # classes' per-field debug checks); the floor gets the same interpreter setting.
 export PYTHONOPTIMIZE=1
+if [ "$soak" = 1 ]; then
+  log="runs/bench/soak_$(date +%Y%m%d-%H%M%S).txt"
+  nice -n 10 python bench/soak.py "$@" 2>&1 | tee "$log"
+  echo "bench.sh: soak results kept in $log"
+  exit 0
+fi
 {
   echo "== plant core (bench/bench_sim.py --steps $sim_steps)"
   python bench/bench_sim.py --steps "$sim_steps"

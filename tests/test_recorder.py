@@ -471,19 +471,18 @@ def test_sigkill_keeps_every_closed_split_and_reindex_rebuilds_metadata(ros, tmp
     # closed splits are a gap-free prefix of every stream
     check_sequences(bag, meta_counts)
     # the split open at SIGKILL is on disk, unlisted, and reported as truncated; or, killed
-    # between finishing a split and rewriting metadata.yaml, a complete unlisted file that
-    # reindex adds
+    # between finishing a split and rewriting metadata.yaml, a complete unlisted file
     open_split = bag / f"bag_{len(listed)}.mcap"
-    truncated, extra = False, {}
+    truncated = False
     if open_split.exists():
         try:
-            extra = {t: len(v) for t, v in read_bag(open_split).items()}
+            read_bag(open_split)
         except BagError as exc:
             truncated = True
             assert open_split.name in str(exc) and "\n" not in str(exc)
         assert bag_summary(bag)["incomplete_files"] == [open_split.name]   # not in metadata
-    expected = {t: meta_counts.get(t, 0) + extra.get(t, 0) for t in {*meta_counts, *extra}}
-    # without metadata.yaml the bag is refused with the hint; `reindex` rebuilds it
+    # without metadata.yaml the bag is refused with the hint; `reindex` salvages the cut split
+    # (every complete chunk) and rebuilds it
     copy = tmp_path / "copy"
     shutil.copytree(bag, copy)
     (copy / "metadata.yaml").unlink()
@@ -492,16 +491,21 @@ def test_sigkill_keeps_every_closed_split_and_reindex_rebuilds_metadata(ros, tmp
     assert "\n" not in str(exc.value)
     rc, out, err = run_once([executable("dps_bag", "reindex"), str(copy)], domain)
     assert rc == 0, err
-    n_files = len(listed) + (1 if extra else 0)
-    assert f"{sum(expected.values())} messages in {n_files} file(s)" in out
-    if truncated:
-        assert f"left out incomplete file(s) (kept on disk): {open_split.name}" in out
-    assert message_counts(copy) == expected
-    assert {t: len(v) for t, v in read_bag(copy).items()} == expected
-    assert verify(copy)["problems"] == []
     rebuilt = yaml.safe_load((copy / "metadata.yaml").read_text())[
         "rosbag2_bagfile_information"]
-    assert rebuilt["files"][:len(listed)] == meta["files"] and len(rebuilt["files"]) == n_files
+    assert rebuilt["files"][:len(listed)] == meta["files"]
+    got = message_counts(copy)
+    if truncated:
+        m = re.search(rf"salvaged {open_split.name}: kept (\d+) messages, ([0-9.]+) s", out)
+        assert m, out
+        assert (copy / (open_split.name + ".cut")).is_file(), "the cut file is kept"
+        assert sum(got.values()) == sum(meta_counts.values()) + int(m.group(1))
+    assert f"{sum(got.values())} messages in {len(rebuilt['files'])} file(s)" in out
+    assert {t: len(v) for t, v in read_bag(copy).items()} == got
+    assert verify(copy)["problems"] == []
+    # what was salvaged continues every stream without a gap: a prefix of what was sent
+    check_sequences(copy, got)
+    assert all(got[t] >= meta_counts.get(t, 0) for t in got)
     assert rebuilt["custom_data"] == {"case": "1", "seed": "4",
                                       "reindexed_by": "dps_tools reindex"}
 
@@ -924,7 +928,8 @@ def test_bag_yaml_has_no_anchors_or_aliases(tmp_path):
         for channel in reader.get_summary().channels.values():
             assert_plain(channel.metadata["offered_qos_profiles"], channel.topic)
         for record in reader.iter_metadata():
-            assert_plain(record.metadata["serialized_metadata"], record.name)
+            for text in record.metadata.values():
+                assert_plain(text, record.name)
 
 
 def test_reindex_and_baginfo_commands(tmp_path, capsys):

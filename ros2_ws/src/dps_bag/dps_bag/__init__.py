@@ -6,11 +6,13 @@
               definitions, type hashes
     reader    open_bag, read_raw, read_bag, read_topic_arrays, arrays_from_messages,
               bag_summary, message_counts, verify
+    salvage   the complete chunks of a cut MCAP file into a valid file
+    reindex   metadata.yaml rebuilt from the files (cut ones salvaged first)
     cli       the reindex and baginfo commands
 
 Every problem raises BagError (a ValueError) with a one-line message.
 """
-from dps_bag.metadata import METADATA, BagError, one_line, qos_dict, reindex
+from dps_bag.metadata import METADATA, BagError, one_line, qos_dict
 from dps_bag.reader import (
                                   arrays_from_messages,
                                   bag_summary,
@@ -22,6 +24,7 @@ from dps_bag.reader import (
                                   resolve_topic,
                                   verify,
 )
+from dps_bag.reindex import reindex
 from dps_bag.writer import BagWriter, check_output_dir, message_definition, type_hash
 
 __all__ = ["METADATA", "BagError", "BagWriter", "arrays_from_messages", "bag_summary",

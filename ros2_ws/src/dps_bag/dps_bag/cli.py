@@ -1,8 +1,9 @@
 """The bag commands: reindex and baginfo (like `ros2 bag reindex` / `ros2 bag info`).
 
-    reindex BAG              rebuild BAG/metadata.yaml from its complete .mcap files (a bag
-                             that a crash or SIGKILL left without one, or with one that
-                             misses the last closed splits); incomplete files are left out
+    reindex BAG              rebuild BAG/metadata.yaml from its .mcap files (a bag that a
+                             crash or SIGKILL left without one, or with one that misses the
+                             last splits); a cut file is salvaged first (every complete
+                             chunk kept, the cut file kept as .mcap.cut)
     baginfo BAG [--verify]   files, duration, start/end, message counts per topic from
                              metadata.yaml; --verify also reads every message of every file
                              in file order and checks the counts against metadata.yaml and
@@ -18,8 +19,10 @@ from pathlib import Path
 
 from dps_common.cli import OneLineParser, UsageError
 
-from dps_bag.metadata import BagError, locate, one_line, reindex
+from dps_bag.metadata import BagError, locate, one_line
 from dps_bag.reader import bag_summary, verify
+from dps_bag.reindex import reindex
+from dps_bag.salvage import describe
 
 
 def _run(name, body, argv):
@@ -38,12 +41,15 @@ def _reindex(argv):
                            "its complete .mcap files.")
     parser.add_argument("bag", help="rosbag2 bag directory")
     args = parser.parse_args(argv)
-    info, skipped = reindex(args.bag)
+    info, skipped, salvaged = reindex(args.bag)
     path = Path(args.bag) / "metadata.yaml"
+    for report in salvaged:
+        print(f"reindex: {describe(report)}")
     print(f"reindex: wrote {path}: {info['message_count']} messages in "
           f"{len(info['files'])} file(s), {info['duration']['nanoseconds'] * 1e-9:.3f} s")
     if skipped:
-        print(f"reindex: left out incomplete file(s) (kept on disk): {', '.join(skipped)}")
+        print(f"reindex: left out incomplete file(s) with no complete chunk (kept on "
+              f"disk): {', '.join(skipped)}")
     return 0
 
 

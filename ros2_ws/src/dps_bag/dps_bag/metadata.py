@@ -2,8 +2,8 @@
 
 A bag is a directory <name>/ holding <name>_0.mcap, <name>_1.mcap, ... and metadata.yaml
 (key rosbag2_bagfile_information). This module builds, writes, reads and locates that
-metadata, checks that the MCAP files it names are complete, and rebuilds it from the
-complete files (reindex). No rclpy.
+metadata and checks that the MCAP files it names are complete (dps_bag.reindex rebuilds it
+from the files). No rclpy.
 """
 import os
 import re
@@ -260,65 +260,3 @@ def storage_files(path):
     for f in files:
         check_mcap_file(f)
     return files
-
-
-# --------------------------------------------------------------------------------------------
-# reindex
-# --------------------------------------------------------------------------------------------
-def _embedded_custom_data(path):
-    """custom_data from the 'rosbag2' metadata record BagWriter stores in every file."""
-    from mcap.reader import make_reader
-    try:
-        with open(path, "rb") as handle:
-            records = list(make_reader(handle).iter_metadata())
-        for record in records:
-            if record.name == "rosbag2":
-                info = yaml.safe_load(record.metadata.get("serialized_metadata", "")) or {}
-                return info.get("custom_data") or None
-    except Exception:  # noqa: BLE001 - a file without it (another writer): none
-        return None
-    return None
-
-
-def reindex(path):
-    """Rewrite <bag>/metadata.yaml from the complete .mcap files of the directory.
-
-    Like `ros2 bag reindex`, for a bag a SIGKILL left without metadata, or with metadata that
-    lags its files. Incomplete files (the split open at the crash) are left out and left on
-    disk. custom_data is taken from the files' embedded rosbag2 metadata when present.
-
-    Returns (rosbag2_bagfile_information dict, [names of incomplete files left out]).
-    """
-    path = Path(path)
-    if not path.is_dir():
-        raise BagError(f"bag not found: {path}" if not path.exists()
-                       else f"not a bag directory: {path}")
-    files, bad = complete_mcap_files(path)
-    if not files:
-        what = "only incomplete" if bad else "no"
-        raise BagError(f"not a bag: {path} has {what} .mcap files; nothing to index")
-    topics, counts, entries, custom = [], [], [], None
-    index = {}
-    for f in files:
-        summary = check_mcap_file(f)
-        stats = summary.statistics if summary else None
-        for cid, channel in sorted(summary.channels.items()):
-            if channel.topic not in index:
-                schema = summary.schemas.get(channel.schema_id)
-                qos = yaml.safe_load(channel.metadata.get("offered_qos_profiles", "")) or []
-                index[channel.topic] = len(topics)
-                topics.append((channel.topic, schema.name if schema else "", qos,
-                               channel.metadata.get("topic_type_hash", "")))
-                counts.append(0)
-            if stats:
-                counts[index[channel.topic]] += stats.channel_message_counts.get(cid, 0)
-        n = stats.message_count if stats else 0
-        entries.append(file_entry(f.name, stats.message_start_time if n else 0,
-                                  stats.message_end_time if n else 0, n))
-        custom = _embedded_custom_data(f) or custom
-    custom = dict(custom or {})
-    custom["reindexed_by"] = "dps_tools reindex"
-    info = bag_metadata(entries, [topic_entry(*t, counts[i]) for i, t in enumerate(topics)],
-                        custom)
-    write_metadata(path, info)
-    return info, [f.name for f, _ in bad]

@@ -30,8 +30,14 @@ the messages of the last `reorder_window_ns` of log time (rate x window); 0 = no
 Splits are decided on the sorted stream: a file is closed before the first message at or
 beyond its first log time + `split_duration_ns`, or once its on-disk size (flushed chunks)
 reached `split_size_bytes`. Closing a split finishes the MCAP file (summary, footer, fsync)
-and atomically rewrites metadata.yaml describing every closed file, so a SIGKILL loses at
-most the open split and the reorder buffer.
+and atomically rewrites metadata.yaml describing every closed file.
+
+Chunks: the open chunk is written out (and the file flushed to the operating system) once
+it spans `chunk_interval_ns` of log time, checked at every message and every tick(), or
+once it holds `chunk_size` bytes; each file starts with a metadata record
+(dps_bag.salvage.RECORDING) holding custom_data. So a SIGKILL loses the reorder buffer and
+the open chunk, about `reorder_window_ns` + `chunk_interval_ns` of messages (plus the tick
+period): dps_bag.reindex salvages every complete chunk of the cut file.
 """
 import heapq
 import os
@@ -53,6 +59,7 @@ from dps_bag.metadata import (
     topic_entry,
     write_metadata,
 )
+from dps_bag.salvage import RECORDING
 from dps_bag.typestore import dps_msg_dir, typestore
 
 DELIMITER = "=" * 80 + "\n"
@@ -167,6 +174,7 @@ class _File:
     last: int = None
     opened_ns: int = 0
     messages: int = 0
+    chunk_first: int = None    # log time of the open chunk's first message
 
 
 class BagWriter:
@@ -177,7 +185,7 @@ class BagWriter:
 
     def __init__(self, path, *, compression="zstd", chunk_size=1 << 20, split_duration_ns=0,
                  split_size_bytes=0, reorder_window_ns=0, custom_data=None,
-                 library="dps_bag", store=None):
+                 library="dps_bag", store=None, chunk_interval_ns=0):
         from mcap.writer import CompressionType
         if compression not in ("zstd", "none"):
             raise BagError(f"compression {compression!r}: must be zstd or none")
@@ -193,6 +201,7 @@ class BagWriter:
         self.split_duration_ns = int(split_duration_ns)
         self.split_size_bytes = int(split_size_bytes)
         self.reorder_window_ns = int(reorder_window_ns)
+        self.chunk_interval_ns = int(chunk_interval_ns)
         self.custom_data = dict(custom_data or {})
         self.library = library
         self._store = store
@@ -246,6 +255,7 @@ class BagWriter:
         stream = open(path, "xb")
         writer = Writer(stream, chunk_size=self.chunk_size, compression=self._ctype)
         writer.start(profile="ros2", library=self.library)
+        writer.add_metadata(RECORDING, {"custom_data": yamlio.dump(self.custom_data)})
         f = _File(path=path, stream=stream, writer=writer, opened_ns=time.time_ns())
         for tid in range(len(self.topics)):
             self._register(f, tid)
@@ -334,6 +344,16 @@ class BagWriter:
             f.first = log_time
         f.last = log_time
         self._edge = log_time
+        if f.chunk_first is None:
+            f.chunk_first = log_time
+        self._chunk_due(f, log_time)
+
+    def _chunk_due(self, f, now_ns):
+        """Write the open chunk out once it spans chunk_interval_ns (see Chunks)."""
+        if self.chunk_interval_ns and f.chunk_first is not None and \
+                now_ns - f.chunk_first >= self.chunk_interval_ns:
+            f.writer.flush()
+            f.chunk_first = None
 
     def _due(self, f, log_time):
         if self.split_duration_ns and log_time - f.first >= self.split_duration_ns:
@@ -349,6 +369,8 @@ class BagWriter:
         self._release(int(now_ns) - self.reorder_window_ns)
         watermark = self._watermark
         f = self._file
+        if f is not None:
+            self._chunk_due(f, int(now_ns))
         if f is not None and f.messages and self.split_duration_ns and \
                 watermark - f.first >= self.split_duration_ns:
             self.split()

@@ -9,6 +9,7 @@ Parameters (RecorderSettings; all read-only):
   split_size_mb     0.0: new file once the open one reaches this size on disk (0 = off)
   compression       zstd | none (MCAP chunk compression)
   chunk_size_kb     1024: uncompressed MCAP chunk size
+  chunk_interval_s  0.25: write the open chunk out once it spans this much receive time
   queue_depth       10000: history depth of every recording subscription
   reorder_window_s  1.0: log-time window in which arrival order is repaired (see Order)
   drain_timeout_s   2.0: longest drain after SIGINT/SIGTERM
@@ -57,9 +58,12 @@ Splits: a file is closed before the first message (in log-time order) at or beyo
 first log time + `split_duration_s` (also checked at every timer tick), or once it reaches
 `split_size_mb` on disk (it grows by compressed chunks), so file i's last log time <= file
 i+1's first. Closing a split finishes the MCAP file (summary, footer, fsync) and rewrites
-metadata.yaml atomically, so metadata.yaml always describes every closed file. A SIGKILL
-loses at most the open split and the reorder buffer (the last `reorder_window_s` s);
-`reindex` rebuilds metadata.yaml from the closed files if it is missing.
+metadata.yaml atomically, so metadata.yaml always describes every closed file. The open
+chunk is written out (flushed to the operating system) once it spans `chunk_interval_s`
+of receive time, so a SIGKILL loses the reorder buffer and the open chunk: the messages
+received in the last `reorder_window_s` + `chunk_interval_s` + one 50 ms tick (1.3 s by
+default) while the recorder keeps up; `reindex` salvages every complete chunk of the cut
+split and rebuilds metadata.yaml (dps_bag.reindex).
 
 Executors: on its own (``recorder_node``) it asks for the SingleThreadedExecutor, whose
 subscription callbacks receive the message info (DDS receive and source timestamps). In a
@@ -116,6 +120,9 @@ class RecorderSettings:
     compression: str = setting("zstd", "MCAP chunk compression", choices=("zstd", "none"))
     chunk_size_kb: int = setting(1024, "uncompressed size of an MCAP chunk", "KiB", min=1,
                                  max=1 << 20)
+    chunk_interval_s: float = setting(0.25, "write the open MCAP chunk out once it spans "
+                                      "this much receive time (0 = by size only): bounds "
+                                      "what a SIGKILL loses", "s", min=0.0, max=3600.0)
     queue_depth: int = setting(10000, "history depth of each recording subscription",
                                "messages", min=1, max=10_000_000)
     reorder_window_s: float = setting(1.0, "messages are held this long (receive time) so "
@@ -235,6 +242,7 @@ class RecorderNode(SuiteNode):
                 split_duration_ns=int(values["split_duration_s"] * 1e9),
                 split_size_bytes=int(values["split_size_mb"] * 1e6),
                 reorder_window_ns=int(values["reorder_window_s"] * 1e9),
+                chunk_interval_ns=int(values["chunk_interval_s"] * 1e9),
                 custom_data=custom_data,
                 library="dps_tools recorder_node")
         except (BagError, OSError) as exc:
