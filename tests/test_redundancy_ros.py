@@ -1,0 +1,222 @@
+"""The redundant controller pair over DDS: bumpless changeover and rejoin, bit for bit.
+
+controller_a, controller_b (rafc_node in their namespaces), command_selector, waypoint_node
+and plant_node in lockstep on case 1's seas. The test SIGKILLs a controller when the step
+it observes reaches k (the kill's exact step is up to the machine; the lockstep protocol
+makes the trajectory independent of it, as long as the selector forwards the standby's
+answer of the step) and compares every recorded state with the in-memory core run of the
+same scenario and seed, which is the run of one controller (tests/test_control_node.py shows
+the ROS loop of one controller equal to it). A broken changeover (a step answered twice or
+not at all, the standby's state not the online one's, a restarted controller starting from
+theta(0)) changes the states after the kill.
+"""
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+from rosutil import RosClient, executable, finish, fresh_domain, require_ros, start
+
+SEED = 5
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _ros():
+    require_ros()
+
+
+def member(name, *params):
+    """Command of pair member ``name`` (rafc_node in controller_<name>)."""
+    cmd = [executable("dps_control", "rafc_node"), "--ros-args", "-r",
+           f"__ns:=/controller_{name}", "-r", "state:=/state", "-r", "reference:=/reference",
+           "-p", f"pair_name:={name}", "-p", "wrench_every:=0"]
+    for p in params:
+        cmd += ["-p", p]
+    return cmd
+
+
+def others(duration_s):
+    """Commands of the selector, the waypoint node and the plant (it waits for 5 readers)."""
+    return [[executable("dps_control", "command_selector")],
+            [executable("dps_control", "waypoint_node"), "--ros-args", "-p", "path:=case1"],
+            [executable("dps_sim", "plant_node"), "--ros-args", "-p", f"seed:={SEED}",
+             "-p", f"duration_s:={duration_s}", "-p", "wait_for_subscribers:=5"]]
+
+
+class Watch:
+    """The test's node: every state (transient local: the history too), tau, selector status."""
+
+    def __init__(self, ros):
+        from dps_common import topics
+        from dps_msgs.msg import ControlForce, SelectorStatus, VesselState
+        qos = topics.publisher_qos()
+        self.states, self.taus, self.events = {}, {}, []
+        ros.node.create_subscription(VesselState, "/state",
+                                     lambda m: self.states.setdefault(m.step, m), qos)
+        ros.node.create_subscription(ControlForce, "/tau",
+                                     lambda m: self.taus.setdefault(m.step, m), qos)
+        ros.node.create_subscription(SelectorStatus, "/selector/status", self.events.append,
+                                     qos)
+        self.ros = ros
+
+    @property
+    def step(self):
+        return max(self.taus, default=-1)
+
+    def until(self, predicate, procs, what, idle=120.0):
+        """Spin until predicate(); fail when nothing progressed for ``idle`` s."""
+        ok = self.ros.spin_while_progress(predicate, lambda: (len(self.states),
+                                                              len(self.events)),
+                                          idle_timeout=idle, procs=procs)
+        assert ok, f"{what}: stuck at step {self.step}; events " + \
+            str([(e.event, e.reason, e.online) for e in self.events])
+
+    def changeovers(self):
+        return [(e.subject, e.online, e.reason, e.step) for e in self.events
+                if e.event == "changeover"]
+
+
+def core_states(n):
+    """eta, nu of states 0..n of the core run (one controller) of case 1, seed SEED."""
+    from dps_loop.core import run_core
+    from dps_loop.scenario import scenario
+    core = run_core(scenario(1), "rafc", [SEED], n_steps=n)
+    return core["eta"][0], core["nu"][0], core["tau"][0]
+
+
+def assert_equal_to_core(watch, n):
+    eta, nu, tau = core_states(n)
+    got = [watch.states[k] for k in range(n + 1)]
+    assert np.array_equal(np.array([m.eta for m in got]), eta), "not one controller's states"
+    assert np.array_equal(np.array([m.nu for m in got]), nu)
+    assert np.array_equal(np.array([watch.taus[k].tau for k in range(n)]), tau)
+
+
+def stop(procs):
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    return [finish(p, grace=0) for p in procs]
+
+
+def test_killing_the_online_controller_at_step_k_changes_nothing_bit_for_bit():
+    n, k = 600, 200
+    domain = fresh_domain()
+    with RosClient(domain) as ros:
+        watch = Watch(ros)
+        a, b = start(member("a"), domain), start(member("b"), domain)
+        procs = [a, b] + [start(c, domain) for c in others(n * 0.1)]
+        try:
+            watch.until(lambda: watch.step >= k, procs[2:], "before the kill")
+            a.send_signal(signal.SIGKILL)
+            killed_at = watch.step
+            watch.until(lambda: watch.step >= n - 1 and len(watch.states) >= n + 1,
+                        procs[2:], "after the kill")
+            ros.spin_until(lambda: False, 1.0)
+        finally:
+            results = stop(procs)
+    assert a.returncode == -signal.SIGKILL
+    assert results[-1][0] == 0, results[-1][2][-800:]
+    assert_equal_to_core(watch, n)
+    changes = watch.changeovers()
+    assert len(changes) == 1 and changes[0][:2] == ("a", "b"), changes
+    assert changes[0][2] in ("heartbeat", "missed") and changes[0][3] >= killed_at
+    assert changes[0][3] <= killed_at + 2, "changed over at the step after the kill"
+    assert not [e for e in watch.events if e.event == "diverged"]
+
+
+def test_a_restarted_controller_rejoins_and_takes_over_with_no_jump():
+    """Kill a, restart a (rejoin), kill b: the run goes on on a, equal to one controller's."""
+    k1, lead = 150, 300
+    domain = fresh_domain()
+    with RosClient(domain) as ros:
+        watch = Watch(ros)
+        a, b = start(member("a"), domain), start(member("b"), domain)
+        procs = [a, b] + [start(c, domain) for c in others(100000.0)]
+        try:
+            watch.until(lambda: watch.step >= k1, procs[2:], "before killing a")
+            a.send_signal(signal.SIGKILL)
+            watch.until(lambda: watch.changeovers(), procs[2:], "changeover to b")
+            a2 = start(member("a", "rejoin:=true"), domain)
+            procs.append(a2)
+            watch.until(lambda: any(e.event == "standby_ready" and e.reason == "rejoined"
+                                    for e in watch.events), procs[2:], "a rejoining")
+            k2 = watch.step + 50
+            watch.until(lambda: watch.step >= k2, procs[2:], "before killing b")
+            b.send_signal(signal.SIGKILL)
+            watch.until(lambda: len(watch.changeovers()) >= 2, procs[2:], "changeover to a")
+            end = watch.step + lead
+            watch.until(lambda: watch.step >= end, procs[2:], "a online")
+            plant = procs[4]
+            plant.send_signal(signal.SIGSTOP)       # the loop stops at some step
+            ros.spin_until(lambda: False, 2.0)
+            plant.send_signal(signal.SIGCONT)
+        finally:
+            results = stop(procs)
+            out_a2 = results[-1][2]
+    changes = watch.changeovers()
+    assert [c[:2] for c in changes] == [("a", "b"), ("b", "a")], changes
+    assert "rejoined: took the state of step" in out_a2
+    assert not [e for e in watch.events if e.event == "diverged"]
+    n = 0           # states 0..n and their taus 0..n-1 arrived
+    while n + 1 in watch.states and n in watch.taus:
+        n += 1
+    assert n >= end
+    assert_equal_to_core(watch, n)
+
+
+def test_a_sigkilled_recorder_loses_about_a_second_of_states_and_reindex_keeps_the_rest(
+        tmp_path):
+    """SIGKILL the recorder mid-run; reindex salvages the cut split; count what is missing.
+
+    Realtime at 5 x (50 states/s, so the recorder keeps up). Claimed bound: the messages
+    received in the last reorder_window_s + chunk_interval_s + one 50 ms tick before the
+    kill (1.3 s); checked with SLACK_S for the delivery to this test's node and scheduling.
+    """
+    import re
+
+    from dps_bag import read_bag, verify
+    from rosutil import run_once
+    slack_s, claimed_s = 1.0, 1.3
+    bag = tmp_path / "bag"
+    domain = fresh_domain()
+    with RosClient(domain) as ros:
+        from dps_common import topics
+        from dps_msgs.msg import VesselState
+        arrived = {}
+        ros.node.create_subscription(VesselState, "/state",
+                                     lambda m: arrived.setdefault(m.step, time.monotonic()),
+                                     topics.subscription_qos())
+        rec = start([executable("dps_tools", "recorder_node"), "--ros-args",
+                     "-p", f"output:={bag}"], domain)
+        procs = [rec, start([executable("dps_control", "rafc_node")], domain),
+                 start([executable("dps_control", "waypoint_node")], domain),
+                 start([executable("dps_sim", "plant_node"), "--ros-args",
+                        "-p", "mode:=realtime", "-p", "rate:=5.0", "-p", "duration_s:=600.0",
+                        "-p", "wait_for_subscribers:=3"], domain)]
+        try:
+            ros.spin_while_progress(lambda: len(arrived) >= 800, lambda: len(arrived),
+                                    procs=procs)
+            rec.send_signal(signal.SIGKILL)
+            killed = time.monotonic()
+            ros.spin_until(lambda: False, 1.0)
+        finally:
+            stop(procs)
+    assert rec.returncode == -signal.SIGKILL
+    assert not (bag / "metadata.yaml").exists(), "killed inside its first split"
+    rc, out, err = run_once([executable("dps_bag", "reindex"), str(bag)], domain)
+    assert rc == 0, err
+    m = re.search(r"salvaged bag_0.mcap: kept (\d+) messages, ([0-9.]+) s", out)
+    assert m, out
+    assert verify(bag)["problems"] == []
+    steps = [msg.step for _, msg in read_bag(bag, ["state"])["/state"]]
+    assert steps == list(range(len(steps))), "a gap-free prefix of the states"
+    last = steps[-1]
+    missing = [k for k, t in arrived.items() if k > last and t < killed]
+    lost_s = killed - arrived[last + 1] if missing else 0.0
+    print(f"recorder SIGKILLed after state {max(k for k, t in arrived.items() if t < killed)}"
+          f": the bag keeps states 0..{last}; {len(missing)} states lost, received in the "
+          f"last {lost_s:.2f} s before the kill (claimed at most {claimed_s} s)")
+    assert lost_s <= claimed_s + slack_s, (lost_s, len(missing))
+    assert os.path.isfile(bag / "bag_0.mcap.cut")
