@@ -289,7 +289,11 @@ def test_a_node_killed_mid_run_is_named_with_its_signal_and_time_and_the_run_is_
 
 
 @pytest.mark.parametrize("args, needle", [
-    (["--case", "4"], "--case"),
+    (["--case", "5"], "--case"),
+    (["--redundant", "--controller", "external"], "--redundant"),
+    (["--faults", "time_s=10 controller=a mode=crash"], "needs the redundant pair"),
+    (["--case", "4", "--faults", "time_s=10 controller=c mode=crash"], "unknown controller"),
+    (["--case", "4", "--duration", "60", "--fail-at", "60"], "never happen"),
     (["--case", "1", "--fail-at", "10"], "--fail-at"),
     (["--case", "3", "--fail-at", "soon"], "--fail-at"),
     (["--case", "3", "--fail-at", "3600"], "never happen"),

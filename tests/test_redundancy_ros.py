@@ -220,3 +220,37 @@ def test_a_sigkilled_recorder_loses_about_a_second_of_states_and_reindex_keeps_t
           f"last {lost_s:.2f} s before the kill (claimed at most {claimed_s} s)")
     assert lost_s <= claimed_s + slack_s, (lost_s, len(missing))
     assert os.path.isfile(bag / "bag_0.mcap.cut")
+
+
+@pytest.mark.parametrize("composed", [False, True])
+def test_case4_runs_through_run_case_and_is_scored_like_the_core(tmp_path, composed):
+    """Case 4 (the online controller crashing at --fail-at) through run_case, scored.
+
+    The recorded run equals the in-memory core run of case 4, so metrics.json's changeover
+    is the core's (but for the standby at the end: run_case restarts the crashed one). In
+    a composed run the crash leaves the graph instead of killing the shared process.
+    """
+    import json
+    import subprocess
+
+    from dps_common.faults import Fault
+    from dps_eval.score import score_core_run
+    from dps_loop.core import run_core
+    from dps_loop.scenario import scenario
+    from rosutil import REPO, ros_env
+    out = tmp_path / "case4"
+    res = subprocess.run([str(REPO / "scripts" / "run_case.sh"), "--case", "4", "--duration",
+                          "240", "--fail-at", "120", "--out", str(out),
+                          *(["--composed"] if composed else [])],
+                         env=ros_env(fresh_domain()), capture_output=True, text=True,
+                         timeout=900)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    assert "| changeover | a -> b at t = 120 s" in res.stdout
+    got = json.loads((out / "metrics.json").read_text())["changeover"]
+    sc = scenario(4, duration_s=240.0, faults=(Fault(time_s=120.0, mode="crash",
+                                                      controller="a"),))
+    want = score_core_run(run_core(sc, "rafc", [0]), 0, sc, case=4)["changeover"]
+    got.pop("standby_at_end"), want.pop("standby_at_end")
+    assert got == want
+    if not composed:
+        assert "controller_a exited (signal 9) at t = 120.0 s; the pair goes on" in res.stdout

@@ -54,6 +54,9 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+from dps_bag.metadata import complete_mcap_files
+from dps_bag.reindex import reindex
+from dps_bag.salvage import describe
 from dps_common import faults as faultlib
 from dps_common import stamps
 from dps_common.cli import OneLineParser, UsageError, positive_number, repo_dir
@@ -590,6 +593,20 @@ class Supervisor:
         return None
 
 
+def salvage_bag(bag):
+    """Salvage the cut .mcap files of a bag and rebuild its metadata.yaml (dps_bag.reindex)."""
+    if not bag.is_dir() or not complete_mcap_files(bag)[1]:
+        return
+    try:
+        _, _, reports = reindex(bag)
+    except (ValueError, OSError) as exc:
+        print(f"{NAME}: cannot salvage the bag: {' '.join(str(exc).split())}",
+              file=sys.stderr, flush=True)
+        return
+    for report in reports:
+        print(f"{NAME}: {describe(report)}", file=sys.stderr, flush=True)
+
+
 def _score(args, out, wall, partial):
     """Score the bag into out/ (metrics.json, metrics.md, figures); print the table."""
     try:
@@ -669,7 +686,9 @@ def run(args):
         ok = _score(args, out, wall, partial=False)
         print(f"{NAME}: results in {out}", flush=True)
         return 0 if ok else 1
-    # a failed or interrupted run: keep and score what was recorded
+    # a failed or interrupted run: keep and score what was recorded (a recorder that was
+    # killed left a cut split: salvage its complete chunks first)
+    salvage_bag(out / "bag")
     if (out / "bag" / "metadata.yaml").is_file():
         _score(args, out, wall, partial=True)
         print(f"{NAME}: partial run kept in {out}", file=sys.stderr, flush=True)
