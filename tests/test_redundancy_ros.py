@@ -240,17 +240,17 @@ def test_case4_runs_through_run_case_and_is_scored_like_the_core(tmp_path, compo
     from rosutil import REPO, ros_env
     out = tmp_path / "case4"
     res = subprocess.run([str(REPO / "scripts" / "run_case.sh"), "--case", "4", "--duration",
-                          "240", "--fail-at", "120", "--out", str(out),
+                          "150", "--fail-at", "75", "--out", str(out),
                           *(["--composed"] if composed else [])],
                          env=ros_env(fresh_domain()), capture_output=True, text=True,
                          timeout=900)
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
-    assert "| changeover | a -> b at t = 120 s" in res.stdout
+    assert "| changeover | a -> b at t = 75 s" in res.stdout
     got = json.loads((out / "metrics.json").read_text())["changeover"]
-    sc = scenario(4, duration_s=240.0, faults=(Fault(time_s=120.0, mode="crash",
+    sc = scenario(4, duration_s=150.0, faults=(Fault(time_s=75.0, mode="crash",
                                                       controller="a"),))
     want = score_core_run(run_core(sc, "rafc", [0]), 0, sc, case=4)["changeover"]
     got.pop("standby_at_end"), want.pop("standby_at_end")
     assert got == want
     if not composed:
-        assert "controller_a exited (signal 9) at t = 120.0 s; the pair goes on" in res.stdout
+        assert "controller_a exited (signal 9) at t = 75.0 s; the pair goes on" in res.stdout
