@@ -103,6 +103,13 @@ BAD = [
      "faults[0]: 'time_s=1800.0 thruster=4 mode=zero': time_s at or after the end of case "
      "case3 (600 s), it would never act"),
     ("cases: [case1\n", "not valid YAML (line 2)"),
+    ("cases: [case1]\ncontrollers: [rafc]\nseeds: 1\n"
+     "faults: [[{time_s: 10, controller: a, mode: crash}]]\n",
+     "case case1 with measurement 'true' and actuation 'generalized' models no controller "
+     "faults"),
+    ("cases: [{case: case4, duration_s: 60}]\ncontrollers: [rafc]\nseeds: 1\n"
+     "faults: [[{time_s: 10, controller: a, mode: crash}, "
+     "{time_s: 20, controller: b, mode: nonfinite}]]\n", "double failure"),
 ]
 
 
@@ -519,3 +526,27 @@ def test_thruster_campaign_runs_faults_and_reports_station_keeping(tmp_path):
     assert "power proxy" in summary and "--faults 'time_s=10.0 thruster=4 mode=zero'" in summary
     import pyarrow.parquet as pq  # the row files read as one dataset (null columns cast)
     assert pq.read_table(tmp_path / "out" / "rows").num_rows == 4
+
+
+def test_a_controller_crash_in_case4_is_a_changeover_and_no_change(tmp_path):
+    """Case 4's redundant pair in a campaign: the crash of one member changes nothing.
+
+    The in-memory core models the pair (dps_loop.redundancy): the crash row's trajectory is
+    the intact row's, bit for bit, and its changeover columns say when and why.
+    """
+    from dps_studies.campaign import RowStore
+    f = tmp_path / "c4.yaml"
+    f.write_text("name: c4\ncases: [{case: case4, duration_s: 30}]\ncontrollers: [rafc]\n"
+                 "seeds: 1\nfaults: [[], {name: crash_a, faults: [{time_s: 15, controller: a, "
+                 "mode: crash}]}]\n")
+    res = _campaign(f, "--out", tmp_path / "out", "--serial")
+    assert res.returncode == 0, res.stderr[-2000:]
+    rows = {r["faults"]: r for r in RowStore(tmp_path / "out").read()}
+    crash, intact = rows["crash_a"], rows["intact"]
+    for key in ("eta_final_x_m", "eta_final_y_m", "eta_final_psi_rad", "fluctuation_m.max"):
+        assert crash[key] == intact[key], key
+    assert crash["changeover_time_s"] == 15.0 and crash["changeover_reason"] == "heartbeat"
+    assert intact["changeover_time_s"] is None
+    m = json.loads(crash["metrics_json"])["changeover"]
+    assert (m["from"], m["to"]) == ("a", "b")
+

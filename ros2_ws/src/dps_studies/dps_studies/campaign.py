@@ -153,6 +153,10 @@ def _flatten(metrics):
     # the same columns in every row file)
     for key, (get, _) in CASE3_KEYS.items():
         out[key] = get(metrics) if "thrusters" in metrics else None
+    # the redundant pair (case 4): the first changeover (None where there is none)
+    change = metrics.get("changeover") or {}
+    for key in ("time_s", "reason", "max_deviation_m", "max_deviation_before_m"):
+        out[f"changeover_{key}"] = change.get(key)
     return out
 
 

@@ -17,6 +17,8 @@ from dps_common import schema
 from dps_common.faults import FaultError, after_end, faults_from_list, format_fault
 from dps_control.controllers import CONTROLLERS
 from dps_control.paths import case_duration
+from dps_loop.redundancy import FAULT_TARGETS as PAIR_TARGETS
+from dps_loop.redundancy import check_pair_faults
 from dps_loop.scenario import CASES, scenario
 from dps_loop.stages import ACTUATIONS, MEASUREMENTS
 from dps_sim.environment import EnvironmentConfig
@@ -36,6 +38,13 @@ CASE_KEYS = ("case", "duration_s", "raw_steps", "measurement", "actuation")
 
 class CampaignError(ValueError):
     """A campaign file or option that cannot be used (message: one line)."""
+
+
+class PairFaults:
+    """The fault targets of a case with a redundant controller pair (dps_loop.redundancy)."""
+
+    FAULT_TARGETS = PAIR_TARGETS
+    check_faults = staticmethod(check_pair_faults)
 
 
 # ---------------------------------------------------------------------------- the file
@@ -214,6 +223,8 @@ def _fault_sets(where, entries, cases):
             raise CampaignError(str(exc)) from None
         for case in cases:
             stages = (MEASUREMENTS[case.measurement], ACTUATIONS[case.actuation])
+            if scenario(case.case).redundant:       # case 4: the redundant controller pair
+                stages += (PairFaults,)
             handled = {t for stage in stages for t in getattr(stage, "FAULT_TARGETS", ())}
             for f in faults:
                 if f.target[0] not in handled:

@@ -74,8 +74,9 @@ def reproduce_command(row, out):
 
     The row's case, controller, seed, duration, uncertainty and reference mode, with
     ``--observer`` (measurement ``observer``), ``--thrusters`` (actuation ``thrusters`` on
-    cases 1 and 2; case 3 has them) and ``--faults`` (its fault set; on case 3 always, ''
-    for intact, since run_case's case 3 otherwise fails its worst thruster). Writes
+    cases 1 and 2; cases 3 and 4 have them) and ``--faults`` (its fault set; on cases 3
+    and 4 always, '' for intact, since run_case's case 3 otherwise fails its worst thruster
+    and case 4 crashes controller a). Writes
     ``out/repro/<key>.yaml`` (plant_node's environment.* parameters, and with the observer
     observer_node's wave model tuned to that sea, campaign.observer_of) when the row's
     sea state changes the case's seas, named relative to the repository (DPS_REPO, else
@@ -92,9 +93,9 @@ def reproduce_command(row, out):
         argv.append("--raw-steps")
     if observer:
         argv.append("--observer")
-    if params["actuation"] == "thrusters" and case != "3":
+    if params["actuation"] == "thrusters" and case not in ("3", "4"):
         argv.append("--thrusters")
-    if params["fault_list"] or case == "3":
+    if params["fault_list"] or case in ("3", "4"):
         argv += ["--faults", "; ".join(params["fault_list"])]
     if params["sea_changes"]:
         repro = Path(out) / "repro"
