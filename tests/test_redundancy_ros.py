@@ -254,3 +254,48 @@ def test_case4_runs_through_run_case_and_is_scored_like_the_core(tmp_path, compo
     assert got == want
     if not composed:
         assert "controller_a exited (signal 9) at t = 75.0 s; the pair goes on" in res.stdout
+
+
+def test_default_qos_nodes_talk_to_the_selector_and_its_topics_remap():
+    """A user's plain rclpy nodes (default QoS) as the plant and as member b, remapped.
+
+    The selector takes `state` and the members' answers from default-QoS publishers (b's
+    remapped to /my_b/tau: b becomes the standby only if its answers arrive there), a
+    default-QoS subscriber gets its `tau` and `selector/status`; when b's answers stop, the
+    standby is lost and a's answers keep going out.
+    """
+    from dps_msgs.msg import ControlForce, SelectorStatus, VesselState
+    domain = fresh_domain()
+    sel = start([executable("dps_control", "command_selector"), "--ros-args",
+                 "-r", "controller_b/tau:=/my_b/tau", "-p", "startup_timeout_s:=0.0"], domain)
+    with RosClient(domain) as ros:
+        node = ros.node
+        pub_state = node.create_publisher(VesselState, "state", 10)
+        pub_a = node.create_publisher(ControlForce, "controller_a/tau", 10)
+        pub_b = node.create_publisher(ControlForce, "my_b/tau", 10)
+        taus, events = {}, []
+        node.create_subscription(ControlForce, "tau", lambda m: taus.setdefault(m.step, m), 10)
+        node.create_subscription(SelectorStatus, "selector/status", events.append, 10)
+        assert ros.spin_until(lambda: pub_b.get_subscription_count() and
+                              pub_state.get_subscription_count(), 30, [sel])
+
+        def step(k, members):
+            s, t = VesselState(), ControlForce()
+            for m in (s, t):
+                m.header.stamp.sec, m.header.stamp.nanosec = k // 10, (k % 10) * 100_000_000
+                m.step = k
+            t.tau = [float(k), 0.0, 0.0]
+            pub_state.publish(s)
+            for pub in members:
+                pub.publish(t)
+            return ros.spin_until(lambda: k in taus, 10, [sel])
+        for k in range(5):          # a and b answer; the answer goes out (a's, the same)
+            assert step(k, (pub_a, pub_b)), k
+        assert ros.spin_until(lambda: any(e.event == "standby_ready" for e in events), 10)
+        for k in range(5, 8):       # b stops: a's answers go out, b is lost as standby
+            assert step(k, (pub_a,)), k
+        assert ros.spin_until(lambda: any(e.event == "standby_lost" and e.subject == "b"
+                                          for e in events), 10, [sel])
+        assert [taus[k].tau[0] for k in range(8)] == [float(k) for k in range(8)]
+    rc, _, err = finish(sel, grace=0)
+    assert rc == 0, err[-500:]
