@@ -6,8 +6,10 @@ from each run's metrics.json and bag:
 
 - the changeover (time, reason) and the steps the plant held the last tau of the crashed
   controller (the selector's held_steps, checked against the gaps in the recorded `tau`);
-- the largest horizontal deviation from the held position in the 60 s after the
-  changeover against the 60 s before it (metrics.json changeover);
+- the largest horizontal deviation from the held position in the 60 s after the crash's
+  changeover against the 60 s before it;
+- the machine's load and the plant's watchdog lines (a tau older than tau_timeout_s: the
+  loop not keeping realtime), and any earlier changeover (a member late under load);
 - the tau jump at the changeover (|tau of the first step from b - the last tau from a| per
   DOF, as a fraction of tau_max) against the step-to-step change of tau over the run (its
   median and 99th percentile): a bumpless changeover jumps no more than tau usually moves.
@@ -17,6 +19,7 @@ usage: python bench/redundancy_realtime.py [--factor F] [--duration D] [--fail-a
 """
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -37,18 +40,34 @@ def one_run(out, factor, duration, fail_at):
     if res.returncode != 0:
         raise RuntimeError(f"run_case failed ({res.returncode}): {res.stderr[-600:]}")
     c = json.loads((out / "metrics.json").read_text())["changeover"]
+    load = os.getloadavg()[0]
+    crash = [e for e in c["all"] if e["from"] == "a" and e["time_s"] >= fail_at - 1e-6]
+    earlier = [e for e in c["all"] if e["time_s"] < fail_at - 1e-6]
+    watchdog = (out / "logs" / "plant.log").read_text(errors="replace").count("watchdog:")
+    base = {"load_1min": load, "earlier_changeovers": earlier, "plant_watchdog_lines": watchdog}
+    if not crash:      # a was not online at its crash: an earlier (load) changeover
+        return {**base, "time_s": None}
     tau = read_topic_arrays(out / "bag", "tau")
     steps, values = tau["step"], tau["tau"]
     _, first = np.unique(steps, return_index=True)
     steps, values = steps[first], values[first]
-    k = int(np.searchsorted(steps, c["step"]))
+    k = int(np.searchsorted(steps, int(round(crash[0]["time_s"] / 0.1))))
     gap = int(steps[k] - steps[k - 1] - 1)
     u = np.asarray(VesselConfig().tau_max)
     jump = np.abs(values[k] - values[k - 1]) / u
     moves = np.abs(np.diff(values, axis=0)) / u
-    return {"time_s": c["time_s"], "reason": c["reason"], "held_steps": c["held_steps"],
-            "gap_in_recorded_tau": gap, "max_deviation_after_m": c["max_deviation_m"],
-            "max_deviation_before_m": c["max_deviation_before_m"],
+    t = tau["t"][first]
+    state = read_topic_arrays(out / "bag", "state")
+    dist = np.hypot(state["eta"][:, 0], state["eta"][:, 1])      # case 4 holds (0, 0)
+    t0 = crash[0]["time_s"]
+
+    def dev(lo, hi):
+        return float(dist[(state["t"] >= lo) & (state["t"] <= hi)].max())
+    return {**base, "time_s": t0, "reason": crash[0]["reason"],
+            "held_steps": crash[0]["held_steps"], "gap_in_recorded_tau": gap,
+            "tau_gap_s": float(t[k] - t[k - 1]),
+            "max_deviation_after_m": dev(t0, t0 + 60.0),
+            "max_deviation_before_m": dev(t0 - 60.0, t0 - 1e-9),
             "tau_jump_frac": jump.tolist(),
             "tau_step_change_median_frac": np.median(moves, axis=0).tolist(),
             "tau_step_change_p99_frac": np.percentile(moves, 99, axis=0).tolist()}
@@ -70,15 +89,21 @@ def main():
           f"{args.fail_at:g} s; {args.repeat} runs\n")
     print("| run | reason | steps held (selector / recorded tau gap) | max deviation 60 s "
           "after / before (m) | tau jump X, Y, N (fraction of tau_max) | step-to-step "
-          "change median / p99 (fraction) |")
-    print("|---|---|---|---|---|---|")
+          "change median / p99 (fraction) | load, watchdog lines, earlier changeovers |")
+    print("|---|---|---|---|---|---|---|")
     for i, r in enumerate(runs):
+        if r["time_s"] is None:
+            print(f"| {i} | a was not online at its crash: earlier changeover(s) "
+                  f"{r['earlier_changeovers']} (load {r['load_1min']:.1f}, plant watchdog "
+                  f"lines {r['plant_watchdog_lines']}) | | | | |")
+            continue
         jump = ", ".join(f"{v:.4f}" for v in r["tau_jump_frac"])
         med = ", ".join(f"{v:.4f}" for v in r["tau_step_change_median_frac"])
         p99 = ", ".join(f"{v:.4f}" for v in r["tau_step_change_p99_frac"])
         print(f"| {i} | {r['reason']} | {r['held_steps']} / {r['gap_in_recorded_tau']} | "
               f"{r['max_deviation_after_m']:.3f} / {r['max_deviation_before_m']:.3f} | "
-              f"{jump} | {med} / {p99} |")
+              f"{jump} | {med} / {p99} | {r['load_1min']:.1f}, {r['plant_watchdog_lines']}, "
+              f"{len(r['earlier_changeovers'])} |")
     print("BENCH_JSON " + json.dumps({"changeover_realtime": {"factor": args.factor,
                                                               "runs": runs}}))
     return 0

@@ -4,8 +4,9 @@ Runs run_case's nodes (dps_tools.run_case.node_commands, lockstep, the redundant
 default) on case 2's path repeated back to back (each repetition shifted by case 2's
 length) for --hours of simulated time, recorded, and reports:
 
-- every node's RSS (VmRSS of its process, MiB) at each 10 % of the run; the table gives
-  10 % and 100 % (the last sample before the plant ended) and the growth between them;
+- every node's RSS (VmRSS of its process, MiB), sampled every minute; the table gives it at
+  10 % and 100 % of the simulated time reached (the last sample before the plant ended)
+  and the growth between them (a run stopped by Ctrl-C reports what it reached);
 - the adaptive parameters: the recorded controller/status theta_min / theta_max of every
   step against the projection bounds delta_min / delta_max (RAFC's defaults);
 - messages in the bag per topic against what each node says it published (their logs), and
@@ -34,7 +35,7 @@ from dps_common.topics import SUITE_TOPICS
 from dps_tools import run_case
 
 REPO = Path(__file__).resolve().parents[1]
-SAMPLES = 10          # RSS samples: at each 10 % of the run
+SAMPLE_S = 60.0       # RSS of every process every this many wall seconds
 PROGRESS_S = 600.0    # a progress line every this many wall seconds
 
 
@@ -97,36 +98,47 @@ def cpu_s(pid):
 
 
 def follow(sup, duration, samples, cpus):
-    """Spin until the plant ends; RSS of every process at each 10 % of the run.
+    """Spin until the plant ends; every process's RSS every SAMPLE_S of wall time.
 
-    ``cpus`` gets every process's CPU time (s) as last seen before the plant ended.
+    ``samples`` gets {t, label: MiB} rows, the last one taken just before the plant ended
+    (or the run was interrupted); ``cpus`` every process's CPU time (s) at the first sample
+    ("start") and the last ("end").
     """
-    marks = [duration * (i + 1) / SAMPLES for i in range(SAMPLES)]
     plant = sup.procs[-1][2]
-    last, shown = {}, time.monotonic()
-    while plant.poll() is None:
-        sup.spin(0.5)
-        if time.monotonic() - shown > PROGRESS_S:
-            shown = time.monotonic()
-            print(f"soak: t = {sup.sim_t:.0f} s of {duration:.0f} s", flush=True)
-        gone = sup.dead()
-        if gone is not None and gone[0] != "plant":
-            raise RuntimeError(f"{gone[0]} exited ({gone[2]}) at t = {sup.sim_t:.1f} s")
-        if sup.pair is not None and sup.pair.check() is not None:
-            raise RuntimeError("both controllers of the pair are down")
-        now = {label: rss_mib(p.pid) for label, _, p, _ in sup.procs}
-        if all(v is not None for v in now.values()):
-            last = {"t": sup.sim_t, **now}
-        while marks and sup.sim_t >= marks[0] * 0.999:
-            samples.append({"t": sup.sim_t, **now})
-            print(f"soak: t = {sup.sim_t:.0f} s: RSS " + ", ".join(
-                f"{k} {v:.1f}" for k, v in now.items() if v is not None) + " MiB", flush=True)
-            marks.pop(0)
-        cpu = {label: cpu_s(p.pid) for label, _, p, _ in sup.procs}
-        if all(v is not None for v in cpu.values()):
-            cpus.update(cpu)
-    if last and (not samples or samples[-1]["t"] < last["t"]):
-        samples.append(last)
+    shown = sampled = time.monotonic()
+    last = None
+    try:
+        while plant.poll() is None:
+            sup.spin(0.5)
+            now = time.monotonic()
+            if now - shown > PROGRESS_S:
+                shown = now
+                print(f"soak: t = {sup.sim_t:.0f} s of {duration:.0f} s", flush=True)
+            gone = sup.dead()
+            if gone is not None and gone[0] != "plant":
+                raise RuntimeError(f"{gone[0]} exited ({gone[2]}) at t = {sup.sim_t:.1f} s")
+            if sup.pair is not None and sup.pair.check() is not None:
+                raise RuntimeError("both controllers of the pair are down")
+            rss = {label: rss_mib(p.pid) for label, _, p, _ in sup.procs}
+            cpu = {label: cpu_s(p.pid) for label, _, p, _ in sup.procs}
+            if any(v is None for v in [*rss.values(), *cpu.values()]):
+                continue
+            if not cpus:
+                cpus["start"] = {"t": sup.sim_t, **cpu}
+            cpus["end"] = {"t": sup.sim_t, **cpu}
+            last = {"t": sup.sim_t, **rss}
+            if not samples or now - sampled > SAMPLE_S:
+                samples.append(last)
+                sampled = now
+    finally:
+        if last is not None and (not samples or last["t"] > samples[-1]["t"]):
+            samples.append(last)
+
+
+def at_fraction(samples, fraction):
+    """Return the sample nearest to ``fraction`` of the simulated time reached."""
+    end = samples[-1]["t"]
+    return min(samples, key=lambda s: abs(s["t"] - fraction * end))
 
 
 def published(logs):
@@ -212,11 +224,16 @@ def main():
     args.hours = n * 0.1 / 3600.0
     status_steps, lo, hi = theta_check(bag)
     size = sum(f.stat().st_size for f in bag.glob("*.mcap"))
+    first, last = at_fraction(samples, 0.1), samples[-1]
+    a, b = cpus["start"], cpus["end"]
+    per_step = {k: 1e3 * (b[k] - a[k]) / max(1.0, (b["t"] - a["t"]) / 0.1)
+                for k in b if k != "t"}
     result = {
         "hours": round(args.hours, 4), "steps": n, "interrupted": interrupted,
         "wall_s": round(wall, 1),
         "steps_per_s": round(n / wall, 1), "pair": not args.single,
-        "rss_mib": samples, "cpu_s": cpus,
+        "rss_mib_10pct": first, "rss_mib_end": last, "rss_samples": len(samples),
+        "cpu_ms_per_step": per_step,
         "theta_min": lo.tolist(), "theta_max": hi.tolist(),
         "delta_max": list(PAPER_DELTA_MAX),
         "theta_within_bounds": bool(np.all(lo >= -np.array(PAPER_DELTA_MAX))
@@ -224,23 +241,22 @@ def main():
         "status_steps": len(status_steps),
         "bag_counts": counts, "published": pub,
         # every suite topic published: all of it in the bag
-        "bag_equals_published": all(counts.get(t) == n for t, n in pub.items()
-                                    if t.lstrip("/") in SUITE_TOPICS and n),
+        "bag_equals_published": all(counts.get(t) == c for t, c in pub.items()
+                                    if t.lstrip("/") in SUITE_TOPICS and c),
         "state_steps": len(states), "state_messages": n_state_msgs,
         "state_steps_complete": states == set(range(n + 1)),
         "verify_problems": report["problems"],
         "bag_bytes": size, "bag_mib_per_sim_hour": round(size / 2**20 / args.hours, 2),
         "files": len(report["files"]),
     }
-    first, last = samples[0], samples[-1]
-    print(f"\n| node | RSS at {100 * first['t'] / duration:.0f} % (MiB) | at "
-          f"{100 * last['t'] / duration:.0f} % (MiB) | growth (MiB) |")
+    print(f"\n| node | RSS at t = {first['t']:.0f} s (MiB) | at t = {last['t']:.0f} s "
+          f"(MiB) | growth (MiB) |")
     print("|---|---|---|---|")
     for k in first:
         if k != "t" and first[k] is not None and last.get(k) is not None:
             print(f"| {k} | {first[k]:.1f} | {last[k]:.1f} | {last[k] - first[k]:+.1f} |")
-    print("CPU per step (ms): " + ", ".join(f"{k} {1e3 * v / n:.2f}"
-                                           for k, v in cpus.items()))
+    print("CPU per step after the start (ms): " + ", ".join(f"{k} {v:.2f}"
+                                                           for k, v in per_step.items()))
     print(f"\nsteps {n} in {wall:.0f} s wall ({n / wall:.0f} steps/s); states in the bag: "
           f"{n_state_msgs} messages, {len(states)} distinct steps, every step 0..{n} once: "
           f"{result['state_steps_complete']}")
