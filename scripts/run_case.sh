@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # The main job: run one case study through ROS 2 and record, score and plot it.
 #
-#   scripts/run_case.sh [--case 1|2|3] [--controller rafc|afc|fuzzy|mcf|pid|external] [--seed N]
-#                       [--out DIR] [--realtime [FACTOR]] [--duration S] [--params FILE]
-#                       [--raw-steps] [--composed] [--uncertainty U] [--observer]
-#                       [--thrusters [FILE]] [--faults SPECS] [--fail-at S] [--lean]
+#   scripts/run_case.sh [--case 1|2|3|4] [--controller rafc|afc|fuzzy|mcf|pid|external]
+#                       [--seed N] [--out DIR] [--realtime [FACTOR]] [--duration S]
+#                       [--params FILE] [--raw-steps] [--composed] [--uncertainty U]
+#                       [--observer] [--thrusters [FILE]] [--faults SPECS] [--fail-at S]
+#                       [--lean] [--redundant]
 #
 # Starts recorder, controller, waypoint and plant nodes as separate processes (no ros2
 # launch), lockstep by default, waits for them in the ROS graph, shows progress, ends when
@@ -25,6 +26,10 @@
 # mode=zero', 'time_s=900 until_s=960 sensor=gnss mode=dropout'; '' = none), instead of
 # case 3's failure. --lean: without the mirrors odom and tau_wrench (neither published nor
 # recorded; same trajectories and metrics, two messages fewer per step).
+# --redundant: two controllers (controller_a, controller_b) and the command_selector, a hot
+# standby with bumpless changeover; --case 4: case 3's station keeping with the pair, the
+# online controller crashing at --fail-at S (default 1800 s); controller faults
+# ('time_s=900 controller=a mode=crash|nonfinite|limits|unhealthy') need the pair.
 # --controller external: every node but the controller; your own node (started by you in
 # the domain the run prints; examples/user_pd_controller.py is one) answers each state with
 # tau; the plant starts once it is there and the recorder takes its tau; scored as 'external'.
