@@ -70,7 +70,7 @@ def test_plant_config_nests_the_environment_and_inherits_the_shared_settings():
     (PlantConfig, {"hs": 1.0}, "PlantConfig.hs = 1.0: unknown setting"),
     (ReferenceConfig, {"omega": [0.25, -1.0, 0.05]}, "omega = [0.25, -1.0, 0.05]: y must be > 0"),
     (PathConfig, {"path": "file"}, "PathConfig.path_file = '': give a CSV/YAML file"),
-    (PathConfig, {"path": "case4"}, "must be one of case1, case2, case3, file"),
+    (PathConfig, {"path": "case5"}, "must be one of case1, case2, case3, case4, file"),
     (gains_class("rafc"), {"hinf_gamma": [1.0, 1.0]}, "needs 3 numbers (surge, sway, yaw)"),
 ])
 def test_bad_values_give_one_line_naming_field_and_value(cls, values, message):
