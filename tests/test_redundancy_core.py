@@ -203,3 +203,37 @@ def test_case4_scores_the_changeover_from_the_trajectory():
     assert c["max_deviation_m"] == pytest.approx(dist[after].max(), rel=0, abs=0)
     assert c["max_deviation_before_m"] == pytest.approx(dist[before].max(), rel=0, abs=0)
     assert json.loads(json.dumps(m, allow_nan=False))["changeover"] == c
+
+
+def test_run_case_pair_commands_params_and_restart(tmp_path):
+    """run_case's pair: both members get the controller's --params section, a restart rejoins.
+
+    The section goes under the members' namespaced names (ROS matches them exactly); a
+    restarted member's command drops its faults and asks it to rejoin.
+    """
+    from types import SimpleNamespace
+
+    import yaml
+    pytest.importorskip("rclpy")
+    from dps_tools.pair import pair_commands, pair_params, restart_command
+    params = tmp_path / "p.yaml"
+    params.write_text("rafc_node:\n  ros__parameters:\n    kappa: 0.55\n"
+                      "plant_node:\n  ros__parameters:\n    seed: 3\n")
+    path = pair_params(str(params), "rafc_node", tmp_path)
+    assert yaml.safe_load(open(path)) == {
+        f"/controller_{n}/rafc_node": {"ros__parameters": {"kappa": 0.55}} for n in "ab"}
+    assert pair_params(str(params), "pid_node", tmp_path) is None
+    args = SimpleNamespace(observer=False, params=str(params))
+    faults = faults_from_list(["time_s=5 controller=a mode=crash"])
+    (la, na, ca), (lb, nb, cb) = pair_commands(["/x/rafc_node", "--ros-args", "-p", "k:=1"],
+                                               "rafc_node", args, faults, tmp_path)
+    assert (la, na, lb, nb) == ("controller_a", "/controller_a/rafc_node", "controller_b",
+                                "/controller_b/rafc_node")
+    assert "__ns:=/controller_a" in ca and "pair_name:=a" in ca and path in ca
+    assert "faults:=['time_s=5.0 controller=a mode=crash']" in ca
+    assert not any(c.startswith("faults:=") for c in cb)
+    again = restart_command(ca)
+    assert not any(c.startswith("faults:=") for c in again)
+    assert again[-2:] == ["-p", "rejoin:=true"] and again[:-2] == [
+        c for i, c in enumerate(ca) if not (c.startswith("faults:=") or
+                                            (c == "-p" and ca[i + 1].startswith("faults:=")))]
