@@ -1,27 +1,21 @@
 """A controller's side of a redundant pair: heartbeat, state service, rejoin and faults.
 
 ``PairMember(node)`` serves a ControlNode (dps_control.control_node) whose ``pair_name`` is
-a or b (in a pair: namespace controller_a / controller_b; '' = not in a pair: nothing of
-this is created). It publishes ``controller/heartbeat`` (dps_msgs/ControllerHeartbeat)
-every ``heartbeat_period_s`` of wall time and at once when its health changes, and serves
-``controller/get_state`` (dps_msgs/GetControllerState): the law's state (theta,
-integrators: ``export_state``) and the node's hold memory after its last complete step.
-
-Synced: a controller that started fresh is synced while it answers step 0, 1, 2, ... without
-a gap; one started with ``rejoin:=true`` (a restart during the run) buffers what it
+a or b (namespace controller_a / controller_b; '' = not in a pair: nothing is created). It
+publishes ``controller/heartbeat`` (dps_msgs/ControllerHeartbeat) every
+``heartbeat_period_s`` of wall time and when its health changes, and serves
+``controller/get_state`` (dps_msgs/GetControllerState): the law's ``export_state()`` and
+the node's hold memory after its last complete step. A fresh controller is synced while it
+answers 0, 1, 2, ... without a gap; one started with ``rejoin:=true`` buffers what it
 receives, asks the other member (``peer_service``, default
-``<parent namespace>/controller_<other>/controller/get_state``) for its state until its
-buffers hold every state, reference (and allocation) after the step of that state, takes it
-over and answers from the next step on: it is then synced, and its answers equal the
-online one's bit for bit. A state of another law, layout or configuration (dt, vessel,
-gains, actuation) is refused with one line (the node fails).
+``<parent namespace>/controller_<other>/controller/get_state``) until its buffers follow on
+from that state's step, takes it over (another law, layout or configuration is refused in
+one line) and answers from the next step, bit for bit like the online one.
 
-Faults (the string-array parameter ``faults``, dps_common.faults, this member's only): from
-the first state at or after ``time_s``: ``crash`` SIGKILLs the process (sharing a process
-with other nodes, the controller leaves the graph instead: it destroys its publishers,
-subscriptions, timers and services); ``nonfinite`` answers NaN, ``limits``
-dps_common.faults.LIMITS_FACTOR x tau_max; ``unhealthy`` reports itself unhealthy (until
-``until_s`` where given).
+Faults (parameter ``faults``, dps_common.faults, this member's only), from the first state at
+or after ``time_s``: ``crash`` SIGKILLs the process (sharing a process: leaves the graph),
+``nonfinite`` answers NaN, ``limits`` LIMITS_FACTOR x tau_max, ``unhealthy`` reports itself
+unhealthy (until ``until_s`` where given).
 """
 import os
 import signal

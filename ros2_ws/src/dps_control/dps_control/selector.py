@@ -2,23 +2,16 @@
 
 Two controllers, "a" and "b", run the same deterministic law on the same inputs and both
 answer every state; the selector forwards the online one's answer and changes over to the
-standby when the online one
-
-- misses its answer: none within ``answer_timeout_s`` (wall time) of the state's arrival
-  (``missed``), or no heartbeat within ``heartbeat_timeout_s`` once it has sent one
-  (``heartbeat``);
-- answers a non-finite tau (``nonfinite``) or one beyond tau_min/tau_max (``out_of_limits``);
-- reports itself unhealthy in its heartbeat (``unhealthy``).
-
-The standby is a member that has answered, is not disqualified, and (when it sends
-heartbeats) reports itself healthy and synced. A member that missed comes back by itself
-when its heartbeat shows it healthy, synced and caught up (``recovered``): it computed every
-step, so its state is the pair's; one that answered a bad tau comes back only as a new
-incarnation (a restart) that took the online one's state (``rejoined``). Until the pair has
-a first step both answered, a step is forwarded only once both answered it (at most
-``startup_timeout_s`` after the first state), so neither starts out of step. With no
-standby the online one's answers are forwarded whatever they are (the plant keeps its own
-checks). Two valid answers to one step that differ raise a ``diverged`` event (no change).
+standby when the online one misses its answer (none within ``answer_timeout_s`` of wall
+time after the state: ``missed``; no heartbeat within ``heartbeat_timeout_s`` once it sent
+one: ``heartbeat``), answers a non-finite or out-of-limit tau (``nonfinite``,
+``out_of_limits``) or reports itself unhealthy (``unhealthy``). The standby is a member that
+answered, is not disqualified and, with heartbeats, says it is healthy and synced. One that
+missed comes back when caught up (``recovered``), one that answered a bad tau only as a
+restarted incarnation that took the online one's state (``rejoined``). Until both answered
+a first step together a step goes out only once both answered it (``startup_timeout_s``);
+with no standby the online answers go out whatever they are; two differing valid answers
+raise ``diverged``. Rules and reasons in full: docs/redundancy.md.
 
 Every call takes the wall time ``now`` (s, monotonic); ``take()`` returns what to publish:
 the answers to forward (their payloads, in order) and the status events (SelectorStatus).
