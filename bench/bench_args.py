@@ -14,7 +14,11 @@ Core plant cost, the in-memory closed loop against its goals, controller cost, t
 loop (one process per node and composed) against the bare DDS ping-pong floor, recorder
 throughput, thrust allocation per QP solver. Every comparison is measured side by side in
 this one run (never by the tests). Output: a table per benchmark and a 'BENCH_JSON {...}'
-line each; all of it is also written to runs/bench/<timestamp>.txt."""
+line each; all of it is also written to runs/bench/<timestamp>.txt.
+
+scripts/bench.sh --soak [bench/soak.py options] runs only the soak instead, niced: case 2
+repeated to 24 h simulated through ROS, recorded, with the redundant pair (hours of wall
+time; scripts/bench.sh --soak --help lists its options)."""
 
 
 def build_parser(prog="bench.sh"):

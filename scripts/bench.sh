@@ -1,12 +1,18 @@
 #!/usr/bin/env bash
 # Benchmarks (never run by the tests), each comparison side by side in one run.
 #   scripts/bench.sh [--quick | --full]   (--help: bench/bench_args.py)
+#   scripts/bench.sh --soak [bench/soak.py options]   (only the soak, niced; hours)
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 # shellcheck disable=SC1091
 . "$here/lib/help.sh"
-dps_help_if_asked scripts/bench.sh bench/bench_args.py -- "$@"
-mode="$(dps_stdlib_python bench/bench_args.py "$@")" || exit 2
+soak=0
+if [ "${1:-}" = "--soak" ]; then
+  soak=1; shift; mode=soak      # the rest are bench/soak.py's options (its --help)
+else
+  dps_help_if_asked scripts/bench.sh bench/bench_args.py -- "$@"
+  mode="$(dps_stdlib_python bench/bench_args.py "$@")" || exit 2
+fi
 sim_steps=87000; core_steps=3000; ctrl_steps=3000; loop_steps=10000; rec_seconds=10; alloc_steps=3000
 live_steps=5000; live_paced=300
 case "$mode" in
@@ -22,6 +28,12 @@ log="runs/bench/$(date +%Y%m%d-%H%M%S).txt"
 # Nodes run with PYTHONOPTIMIZE=1 as in scripts/run_case.sh (skips the generated message
 # classes' per-field debug checks); the floor gets the same interpreter setting.
 export PYTHONOPTIMIZE=1
+if [ "$soak" = 1 ]; then
+  log="runs/bench/soak_$(date +%Y%m%d-%H%M%S).txt"
+  nice -n 10 python bench/soak.py "$@" 2>&1 | tee "$log"
+  echo "bench.sh: soak results kept in $log"
+  exit 0
+fi
 {
   echo "== plant core (bench/bench_sim.py --steps $sim_steps)"
   python bench/bench_sim.py --steps "$sim_steps"

@@ -26,7 +26,7 @@ def build_parser(prog="score"):
     ap.add_argument("bag", help="rosbag2 bag directory of the run (run_case's DIR/bag)")
     ap.add_argument("--out", metavar="DIR", help="output directory (default: the bag's "
                     "parent)")
-    ap.add_argument("--case", type=int, choices=(1, 2, 3),
+    ap.add_argument("--case", type=int, choices=(1, 2, 3, 4),
                     help="case study, for a bag without custom_data (default: the bag's)")
     ap.add_argument("--controller", metavar="NAME",
                     help="controller, for a bag without custom_data (default: the bag's, "

@@ -8,15 +8,17 @@ with dps_bag.BagWriter: <output>/<name>_<i>.mcap and metadata.yaml (rosbag2 Jazz
 9); log_time is the receive time, publish_time the publisher's source timestamp. Prints
 'recorder ready: N topics' once every subscription exists. Parameters (read-only):
 RecorderSettings (``output``, ``split_duration_s``, ``split_size_mb``, ``compression``,
-``chunk_size_kb``, ``queue_depth``, ``reorder_window_s``, ``drain_timeout_s``) and the
-string lists ``topics`` and ``custom_data``.
+``chunk_size_kb``, ``chunk_interval_s``, ``queue_depth``, ``reorder_window_s``,
+``drain_timeout_s``) and the string lists ``topics`` and ``custom_data``.
 
 QoS: reliable + transient-local first; when a publisher appears that this cannot match,
 the topic is re-subscribed volatile (best-effort if need be). Order: files are in log-time
 order (a reorder window of ``reorder_window_s``) and splits do not overlap; metadata.yaml is
-rewritten at every split (a SIGKILL loses at most the open split). Stopping: SIGINT/SIGTERM
-start a drain (at most ``drain_timeout_s``), a second signal stops at once. Executors: alone
-on the SingleThreadedExecutor (message info); composed (``events_executor=True``) the first
+rewritten at every split, and the open chunk is written out every ``chunk_interval_s``
+(0.25 s), so a SIGKILL loses about the last ``reorder_window_s`` + ``chunk_interval_s`` of
+messages and ``reindex`` salvages the rest. Stopping: SIGINT/SIGTERM start a drain (at
+most ``drain_timeout_s``), a second signal stops at once. Executors: alone on the
+SingleThreadedExecutor (message info); composed (``events_executor=True``) the first
 message of each callback is stamped with the callback's time. Manual: docs/bags.md.
 """
 import signal
@@ -61,6 +63,9 @@ class RecorderSettings:
     compression: str = setting("zstd", "MCAP chunk compression", choices=("zstd", "none"))
     chunk_size_kb: int = setting(1024, "uncompressed size of an MCAP chunk", "KiB", min=1,
                                  max=1 << 20)
+    chunk_interval_s: float = setting(0.25, "write the open MCAP chunk out once it spans "
+                                      "this much receive time (0 = by size only): bounds "
+                                      "what a SIGKILL loses", "s", min=0.0, max=3600.0)
     queue_depth: int = setting(10000, "history depth of each recording subscription",
                                "messages", min=1, max=10_000_000)
     reorder_window_s: float = setting(1.0, "messages are held this long (receive time) so "
@@ -183,6 +188,7 @@ class RecorderNode(SuiteNode):
                 split_duration_ns=int(values["split_duration_s"] * 1e9),
                 split_size_bytes=int(values["split_size_mb"] * 1e6),
                 reorder_window_ns=int(values["reorder_window_s"] * 1e9),
+                chunk_interval_ns=int(values["chunk_interval_s"] * 1e9),
                 custom_data=custom_data,
                 library="dps_tools recorder_node")
         except (BagError, OSError) as exc:

@@ -6,13 +6,16 @@ Starts recorder_node, the controller, waypoint_node and plant_node as separate p
 (no ros2 launch; ``--composed``: one ``composed`` process holding them all), plus the
 stages the options ask for (sensor_node and observer_node with ``--observer``,
 thrust_allocator with ``--thrusters`` and on case 3, foxglove_node with ``--live``:
-dps_tools.live), each logging to DIR/logs/. Readiness comes from the ROS graph, progress
-from a best-effort /clock subscription; when the plant ends the others are stopped and the
-bag is scored (metrics.json, metrics.md, figures). ``--controller external`` waits for a
-node of yours to publish ``tau``. A node that exits early is named with its exit status
-and the simulated time (exit 1), Ctrl-C keeps a complete bag (exit 130); either way the
-partial run is scored. Bad arguments: one line, exit 2. Every option, and what a run
-directory holds: docs/running.md; the live view: docs/live.md.
+dps_tools.live; with ``--redundant`` and on case 4 two controllers of the law and the
+command_selector: dps_tools.pair, a member whose process ends is restarted and rejoins),
+each logging to DIR/logs/. Readiness comes from the ROS graph, progress from a best-effort
+/clock subscription; when the plant ends the others are stopped and the bag is scored
+(metrics.json, metrics.md, figures; case 4 also ``changeover``). ``--controller external``
+waits for a node of yours to publish ``tau``. A node that exits early is named with its
+exit status and the simulated time (exit 1), Ctrl-C keeps a complete bag (exit 130);
+either way the partial run is scored. Bad arguments: one line, exit 2. Every option, and
+what a run directory holds: docs/running.md; the live view: docs/live.md; the pair:
+docs/redundancy.md.
 """
 import math
 import os
@@ -23,6 +26,9 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+from dps_bag.metadata import complete_mcap_files
+from dps_bag.reindex import reindex
+from dps_bag.salvage import describe
 from dps_common import faults as faultlib
 from dps_common import stamps
 from dps_common.cli import UsageError, command_line, positive_number, repo_dir
@@ -34,6 +40,7 @@ from dps_control.controllers import CONTROLLERS
 from dps_control.paths import case_duration
 from dps_eval import score
 from dps_loop.scenario import scenario
+from dps_tools.pair import PairWatch, pair_commands, selector_command
 
 from dps_tools import live, run_record
 from dps_tools.run_case_args import EXTERNAL, build_parser
@@ -52,11 +59,12 @@ def parse_args(argv):
     """Command line -> namespace; UsageError (one line) on bad input."""
     args = build_parser().parse_args(argv)
     live.check(args)
-    if args.case not in ("1", "2", "3"):
-        raise UsageError(f"--case '{args.case}': must be 1, 2 or 3")
+    if args.case not in ("1", "2", "3", "4"):
+        raise UsageError(f"--case '{args.case}': must be 1, 2, 3 or 4")
     args.case = int(args.case)
-    if args.case != 3 and args.fail_at is not None:
-        raise UsageError("--fail-at is an option of --case 3")
+    args.redundant = args.redundant or args.case == 4
+    if args.case not in (3, 4) and args.fail_at is not None:
+        raise UsageError("--fail-at is an option of --case 3 and 4")
     if args.fail_at is not None and args.faults is not None:
         raise UsageError("--fail-at and --faults: give one (--faults replaces case 3's "
                          "failure)")
@@ -68,7 +76,7 @@ def parse_args(argv):
                              f">= 0") from None
         if not (math.isfinite(args.fail_at) and args.fail_at >= 0):
             raise UsageError(f"--fail-at '{args.fail_at:g}': must be a number of seconds >= 0")
-    args.actuation = "thrusters" if args.case == 3 or args.thrusters is not None else \
+    args.actuation = "thrusters" if args.case in (3, 4) or args.thrusters is not None else \
         "generalized"
     if args.thrusters:
         if not Path(args.thrusters).is_file():
@@ -84,6 +92,9 @@ def parse_args(argv):
     if args.controller == EXTERNAL and args.composed:
         raise UsageError("--composed with --controller external: your controller is a process "
                          "of its own, so the run's nodes are too (leave out --composed)")
+    if args.controller == EXTERNAL and args.redundant:
+        raise UsageError("--redundant with --controller external: the pair is two controllers "
+                         "of the suite's laws (leave out --redundant)")
     if not args.seed.isdigit():
         raise UsageError(f"--seed '{args.seed}': must be a non-negative integer")
     args.seed = int(args.seed)
@@ -138,10 +149,13 @@ def _faults(args):
         if f.sensor is not None and not args.observer:
             raise UsageError(f"--faults '{faultlib.format_fault(f)}': a sensor fault needs "
                              f"the sensors in the loop (--observer)")
+        if f.controller is not None and not args.redundant:
+            raise UsageError(f"--faults '{faultlib.format_fault(f)}': a controller fault "
+                             f"needs the redundant pair (--redundant or --case 4)")
     try:
         if args.actuation == "thrusters":
             faultlib.check_targets(faults, thrusters=load_layout(args.thrusters or "").m)
-        faultlib.check_targets(faults, sensors=SENSORS)
+        faultlib.check_targets(faults, sensors=SENSORS, controllers=faultlib.PAIR)
     except ValueError as exc:
         raise UsageError(f"--faults: {' '.join(str(exc).split())}") from None
     return faults
@@ -156,8 +170,9 @@ def executable(package, name):
 def thruster_setup(args):
     """Thrusters in the loop: (scenario, plant_node parameters, layout parameters) for args.
 
-    Case 3 fails its worst thruster at ``--fail-at`` (default 1800 s) unless ``--faults``
-    gives the faults; cases 1 and 2 (``--thrusters``) run with ``--faults`` or none.
+    Case 3 fails its worst thruster, case 4 crashes controller a, at ``--fail-at`` (default
+    1800 s) unless ``--faults`` gives the faults; cases 1 and 2 (``--thrusters``) run with
+    ``--faults`` or none.
     """
     changes = {"thrusters_file": args.thrusters or "", "actuation": "thrusters"}
     if args.faults is not None:
@@ -238,6 +253,8 @@ def node_commands(args, out):
         tags.append("actuation=thrusters")
     if faults:
         tags.append("faults=" + "; ".join(map(format_fault, faults)))
+    if args.redundant:
+        tags.append("redundant=true")
     recorded = []
     if args.lean:
         lean = lean_arguments()
@@ -245,6 +262,9 @@ def node_commands(args, out):
         plant_extra += lean["plant"]
         ctrl_extra += lean["controller"]
         recorded = lean["recorder"]
+    # the plant starts once `state` has these readers: recorder, waypoint, controller (or
+    # the sensors, the controller reading state_estimate), or both members and the selector
+    subscribers = 5 if args.redundant and not args.observer else 3
     nodes = [
         ("recorder", "recorder_node",
          [executable("dps_tools", "recorder_node"), *ros, "-p", f"output:={out / 'bag'}",
@@ -260,10 +280,13 @@ def node_commands(args, out):
          [executable("dps_sim", "plant_node"), *ros, "-p", f"mode:={mode}",
           "-p", f"rate:={args.rate or 1.0}", "-p", f"seed:={args.seed}",
           "-p", f"duration_s:={args.duration}", "-p", f"uncertainty:={uncertainty}",
-          "-p", "wait_for_subscribers:=3", *plant_extra]),
+          "-p", f"wait_for_subscribers:={subscribers}", *plant_extra]),
     ]
     if args.controller == EXTERNAL:           # the user starts it
         nodes = [n for n in nodes if n[0] != "controller"]
+    if args.redundant:                         # the pair and its selector instead
+        nodes = (nodes[:1] + pair_commands(nodes[1][2], ctrl, args, faults, out)
+                 + [selector_command(executable, ros, args, args.lean)] + nodes[2:])
     commands = nodes[:-1] + alloc + nodes[-1:]
     if args.observer:
         commands = observer_commands(commands, args, ros, executable,
@@ -313,6 +336,9 @@ class Supervisor:
         self.held = None         # external controller: the plant, started once it is in
         self.sim_t = 0.0
         self.ros = None
+        self.commands = {}       # label -> command (a restarted pair member's changes)
+        self.pair = PairWatch(self, lambda text: print(f"{NAME}: {text}", flush=True)) \
+            if args.redundant and not args.composed else None
 
     # -- processes
     def start_all(self, hold_plant=False):
@@ -322,9 +348,10 @@ class Supervisor:
         for label, node_names, cmd in commands[:-1] if hold_plant else commands:
             self._start(label, node_names, cmd)
 
-    def _start(self, label, node_names, cmd):
+    def _start(self, label, node_names, cmd, append=False):
         log = self.out / "logs" / f"{label}.log"
-        with open(log, "wb") as handle:
+        self.commands[label] = cmd
+        with open(log, "ab" if append else "wb") as handle:
             proc = subprocess.Popen(cmd, stdout=handle, stderr=subprocess.STDOUT,
                                     stdin=subprocess.DEVNULL,
                                     env=run_record.node_environment(self.out))
@@ -424,15 +451,22 @@ class Supervisor:
 
     def missing_nodes(self):
         """Node names of the run not (yet) in the ROS graph (and, external: 'your controller')."""
-        present = {name for name, ns in self.ros.get_node_names_and_namespaces()}
+        graph = self.ros.get_node_names_and_namespaces()
+        present = {name for name, _ in graph} | {f"{ns.rstrip('/')}/{name}"
+                                                 for name, ns in graph}
         missing = [n for _, names, _, _ in self.procs for n in names if n not in present]
         if self.args.controller == EXTERNAL and self.ros.count_publishers(TAU_TOPIC) == 0:
             missing.append(f"your controller (a node publishing {TAU_TOPIC[1:]})")
         return missing
 
     def dead(self):
-        """(label, node names, exit code, log) of the first process that has exited, or None."""
+        """(label, node names, exit code, log) of the first process that has exited, or None.
+
+        A pair member the PairWatch gave up on (with the other one running) is not counted.
+        """
         for label, node_names, proc, log in self.procs:
+            if self.pair is not None and label in self.pair.out:
+                continue
             if proc.poll() is not None:
                 return label, node_names, proc.returncode, log
         return None
@@ -477,6 +511,10 @@ class Supervisor:
             if plant.poll() is not None:
                 return None if plant.returncode == 0 else (label, names, plant.returncode,
                                                            log)
+            if self.pair is not None:
+                lost = self.pair.check()
+                if lost is not None:
+                    return lost
             gone = self.dead()
             if gone is not None and gone[2] == 0:
                 # a node that ended cleanly: the run's end can reach it before the plant's
@@ -498,6 +536,20 @@ class Supervisor:
                       f"({100 * frac:.1f} %), wall {wall:.0f} s, ETA {eta:.0f} s", flush=True)
                 next_show = (math.floor(self.sim_t / every) + 1) * every
         return None
+
+
+def salvage_bag(bag):
+    """Salvage the cut .mcap files of a bag and rebuild its metadata.yaml (dps_bag.reindex)."""
+    if not bag.is_dir() or not complete_mcap_files(bag)[1]:
+        return
+    try:
+        _, _, reports = reindex(bag)
+    except (ValueError, OSError) as exc:
+        print(f"{NAME}: cannot salvage the bag: {' '.join(str(exc).split())}",
+              file=sys.stderr, flush=True)
+        return
+    for report in reports:
+        print(f"{NAME}: {describe(report)}", file=sys.stderr, flush=True)
 
 
 def _score(args, out, wall, partial):
@@ -599,7 +651,9 @@ def run(args, command="scripts/run_case.sh"):
         ok = _score(args, out, wall, partial=False)
         print(f"{NAME}: results in {out}", flush=True)
         return 0 if ok else 1
-    # a failed or interrupted run: keep and score what was recorded
+    # a failed or interrupted run: keep and score what was recorded (a recorder that was
+    # killed left a cut split: salvage its complete chunks first)
+    salvage_bag(out / "bag")
     if (out / "bag" / "metadata.yaml").is_file():
         _score(args, out, wall, partial=True)
         print(f"{NAME}: partial run kept in {out}", file=sys.stderr, flush=True)

@@ -31,9 +31,10 @@ def build_parser(prog="run_case"):
     """Return the parser of run_case's command line (values checked by run_case)."""
     ap = OneLineParser(prog=prog, description=DESCRIPTION, epilog=EPILOG,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--case", default="1", metavar="1|2|3",
+    ap.add_argument("--case", default="1", metavar="1|2|3|4",
                     help="case study: 1 and 2 follow the paper's waypoint paths, 3 is "
-                         "single-failure station keeping on thrusters (default 1)")
+                         "single-failure station keeping on thrusters, 4 is case 3 with the "
+                         "redundant pair and the online controller crashing (default 1)")
     ap.add_argument("--controller", default="rafc", metavar="|".join([*LAWS, EXTERNAL]),
                     help=f"control law (default rafc); {EXTERNAL}: every node but the "
                          "controller, your own node (started by you in the domain the run "
@@ -73,10 +74,15 @@ def build_parser(prog="run_case"):
                          "sensor=gnss mode=dropout' ('' = none); case 3: instead of its "
                          "worst-thruster failure")
     ap.add_argument("--fail-at", metavar="S",
-                    help="case 3: time of the worst thruster's failure (default 1800 s)")
+                    help="case 3: time of the worst thruster's failure, case 4: of the online "
+                         "controller's crash (default 1800 s)")
     ap.add_argument("--lean", action="store_true",
                     help="without the standard-message mirrors odom and tau_wrench (neither "
                          "published nor recorded): fewer messages per step, the same "
                          "trajectories and metrics")
+    ap.add_argument("--redundant", action="store_true",
+                    help="two controllers (controller_a, controller_b) and the command "
+                         "selector: a hot standby with bumpless changeover (case 4 has it); "
+                         "controller faults ('time_s=900 controller=a mode=crash') need it")
     add_run_arguments(ap)
     return ap
