@@ -18,10 +18,11 @@ from pathlib import Path
 
 from dps_bag import BagError, BagWriter, check_output_dir, one_line, open_bag, qos_dict
 from dps_bag.metadata import load_metadata, locate
-from dps_common.cli import OneLineParser, UsageError
+from dps_common.cli import UsageError
 from dps_common.thrusters import load_layout
 
 from dps_tools import scene as scenelib
+from dps_tools.live_args import foxglove_bag_parser
 
 NAME = "foxglove_bag"
 #: offered QoS recorded for the scene topics: the suite publishers' (reliable, transient local)
@@ -31,12 +32,7 @@ SCENE_QOS = [qos_dict(history="keep_last", depth=10000, reliability="reliable",
 
 def parse_args(argv):
     """Parse the options (UsageError, one line)."""
-    ap = OneLineParser(prog=NAME, description="Write a Foxglove-ready copy of a bag: every "
-                       "message plus the 3D scene.")
-    ap.add_argument("bag", help="rosbag2 bag directory (as run_case records it)")
-    ap.add_argument("--out", help="the copy's directory (default <bag>_foxglove)")
-    ap.add_argument("--thrusters", metavar="FILE", help="the run's thruster layout")
-    args = ap.parse_args(argv)
+    args = foxglove_bag_parser(NAME).parse_args(argv)
     kind, directory, _ = locate(args.bag)
     if kind != "dir":
         raise UsageError(f"{args.bag}: give the bag directory (with metadata.yaml)")

@@ -1,9 +1,14 @@
-"""The live view's command-line options (run_case --live, replay --live), stdlib only.
+"""The live view's command lines (run_case --live, replay --live, foxglove_bag), stdlib only.
 
 ``HOST`` and ``DEFAULT_PORT`` are where the Foxglove WebSocket server listens (loopback
-only); ``add_run_arguments`` and ``add_replay_arguments`` add the options to those parsers,
-so ``--help`` prints them without a virtual environment (scripts/lib/help.sh).
+only); ``add_run_arguments`` and ``add_replay_arguments`` add the options to those parsers
+and ``foxglove_bag_parser`` is foxglove_bag's, so ``--help`` prints them without a virtual
+environment (scripts/lib/help.sh).
 """
+import argparse
+
+from dps_common.cli import OneLineParser
+
 HOST = "127.0.0.1"      # the server binds loopback only: no traffic leaves the machine
 DEFAULT_PORT = 8765     # Foxglove's usual WebSocket port
 
@@ -27,3 +32,16 @@ def add_replay_arguments(parser):
     parser.add_argument("--port", type=int, default=None, metavar="N",
                         help=f"--live: the server's port (default {DEFAULT_PORT}; 0 = any "
                              "free port)")
+
+
+def foxglove_bag_parser(prog="foxglove_bag"):
+    """Return the parser of foxglove_bag's command line (values checked there)."""
+    ap = OneLineParser(prog=prog, description="Write a Foxglove-ready copy of a bag: every "
+                       "message unchanged plus the 3D scene (/scene/transforms, "
+                       "/scene/entities), still a rosbag2 bag (docs/live.md).",
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("bag", metavar="BAG", help="rosbag2 bag directory (as run_case records it)")
+    ap.add_argument("--out", metavar="DIR", help="the copy's directory (default "
+                    "<BAG>_foxglove)")
+    ap.add_argument("--thrusters", metavar="FILE", help="the run's thruster layout")
+    return ap
