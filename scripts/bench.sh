@@ -1,23 +1,23 @@
 #!/usr/bin/env bash
-# Benchmarks (never run by the tests): core plant cost, the in-memory closed loop against its
-# goals, controller cost, the ROS loop (one process per node and composed) against the bare
-# DDS ping-pong floor, recorder throughput, thrust allocation per QP solver. Every comparison
-# is measured side by side in this one run. Output: a table per benchmark and a
-# 'BENCH_JSON {...}' line each; all of it is also written to runs/bench/<timestamp>.txt.
-#   scripts/bench.sh [--quick] [--full]
-#     --quick  fewer steps (about 3 min); --full  a full 87,000-step case 1 through ROS
+# Benchmarks (never run by the tests), each comparison side by side in one run.
+#   scripts/bench.sh [--quick | --full]   (--help: bench/bench_args.py)
+#   scripts/bench.sh --soak [bench/soak.py options]   (only the soak, niced; hours)
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-sim_steps=87000; core_steps=3000; ctrl_steps=3000; loop_steps=10000; rec_seconds=10; alloc_steps=3000
-if [ "$#" -gt 1 ]; then
-  echo "bench.sh: one option at most, got '$*' (use --quick or --full)" >&2; exit 2
+# shellcheck disable=SC1091
+. "$here/lib/help.sh"
+soak=0
+if [ "${1:-}" = "--soak" ]; then
+  soak=1; shift; mode=soak      # the rest are bench/soak.py's options (its --help)
+else
+  dps_help_if_asked scripts/bench.sh bench/bench_args.py -- "$@"
+  mode="$(dps_stdlib_python bench/bench_args.py "$@")" || exit 2
 fi
-case "${1:-}" in
-  --quick) sim_steps=20000; core_steps=1000; ctrl_steps=1000; loop_steps=3000; rec_seconds=5; alloc_steps=500;;
-  --full) loop_steps=87000;;
-  -h|--help) awk 'NR > 1 && /^#/ {sub(/^# ?/, ""); print; next} NR > 1 {exit}' "$0"; exit 0;;
-  "") ;;
-  *) echo "bench.sh: unknown option '$1' (use --quick or --full)" >&2; exit 2;;
+sim_steps=87000; core_steps=3000; ctrl_steps=3000; loop_steps=10000; rec_seconds=10; alloc_steps=3000
+live_steps=5000; live_paced=300
+case "$mode" in
+  quick) sim_steps=20000; core_steps=1000; ctrl_steps=1000; loop_steps=3000; rec_seconds=5; alloc_steps=500; live_steps=1000; live_paced=100;;
+  full) loop_steps=87000;;
 esac
 DPS_SETUP_QUIET=1 "$here/setup.sh"
 # shellcheck disable=SC1091
@@ -28,6 +28,12 @@ log="runs/bench/$(date +%Y%m%d-%H%M%S).txt"
 # Nodes run with PYTHONOPTIMIZE=1 as in scripts/run_case.sh (skips the generated message
 # classes' per-field debug checks); the floor gets the same interpreter setting.
 export PYTHONOPTIMIZE=1
+if [ "$soak" = 1 ]; then
+  log="runs/bench/soak_$(date +%Y%m%d-%H%M%S).txt"
+  nice -n 10 python bench/soak.py "$@" 2>&1 | tee "$log"
+  echo "bench.sh: soak results kept in $log"
+  exit 0
+fi
 {
   echo "== plant core (bench/bench_sim.py --steps $sim_steps)"
   python bench/bench_sim.py --steps "$sim_steps"
@@ -41,5 +47,7 @@ export PYTHONOPTIMIZE=1
   python bench/bench_recorder.py --seconds "$rec_seconds"
   echo; echo "== thrust allocation per step, each QP solver (bench/bench_alloc.py --steps $alloc_steps)"
   python bench/bench_alloc.py --steps "$alloc_steps"
+  echo; echo "== live view cost (bench/bench_live.py --steps $live_steps --paced-steps $live_paced)"
+  python bench/bench_live.py --steps "$live_steps" --paced-steps "$live_paced"
 } 2>&1 | tee "$log"
 echo "bench.sh: results kept in $log"

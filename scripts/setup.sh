@@ -3,10 +3,18 @@
 #   1. system tools (cmake, g++, make; apt-get when root),
 #   2. .venv/ with Python 3.11 and every Python package pinned in requirements.lock,
 #   3. the one repair of the ROS wheels' CMake export files,
-#   4. colcon build of ros2_ws/ (dps_msgs, dps_sim, dps_control, dps_tools).
+#   4. colcon build of ros2_ws/ (dps_msgs, dps_sim, dps_control, dps_tools),
+#   5. the live-view test client's npm packages (tests/live_client, when node/npm exist).
 # Each step records a stamp; a second run with nothing changed redoes nothing and says so.
 # Any failure prints one line naming the step (details in log/setup/<step>.log) and exits 1.
+# Usage: scripts/setup.sh (no arguments; DPS_PYTHON=/path/to/python3.11 picks the
+# interpreter, DPS_SETUP_QUIET=1 prints only the work that takes a while).
 set -euo pipefail
+case "${1:-}" in
+  -h | --help) awk 'NR > 1 && /^#/ {sub(/^# ?/, ""); print; next} NR > 1 {exit}' "$0"; exit 0;;
+  "") ;;
+  *) echo "setup.sh: unknown argument '$1' (it takes none; see --help)" >&2; exit 2;;
+esac
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="$REPO/.venv"
 LOGDIR="$REPO/log/setup"
@@ -112,7 +120,23 @@ if [ "$(cat "$WS/install/.dps-src" 2>/dev/null)" != "$SRC_HASH" ] || [ ! -f "$WS
 else
   say "ros2_ws: up to date (sources unchanged), nothing rebuilt"
 fi
-# --- 6. the compiled kernels' cache ----------------------------------------------------------
+# --- 6. the live-view test client (Node.js; tests/test_live.py) ------------------------------
+# Foxglove's own client library from the npm registry, pinned in its package-lock.json.
+CLIENT="$REPO/tests/live_client"
+if command -v node >/dev/null 2>&1 && command -v npm >/dev/null 2>&1; then
+  NPM_HASH=$(hash_of "$CLIENT/package-lock.json")
+  if [ "$(cat "$CLIENT/node_modules/.dps-lock" 2>/dev/null)" != "$NPM_HASH" ]; then
+    announce "installing the live-view test client (tests/live_client/package-lock.json, npm ci)"
+    run_step npm-ci npm ci --prefix "$CLIENT" --no-audit --no-fund
+    echo "$NPM_HASH" > "$CLIENT/node_modules/.dps-lock"
+  else
+    say "live-view test client: up to date (package-lock.json unchanged), nothing reinstalled"
+  fi
+else
+  say "node/npm not found: the live-view client tests (tests/test_live.py) will skip"
+fi
+
+# --- 7. the compiled kernels' cache ----------------------------------------------------------
 # dps_loop.warm compiles every kernel into numba's cache (NUMBA_CACHE_DIR from env.sh, keyed
 # by the kernels' sources; dps_common.jit), then checks that the colcon install the nodes
 # import loads the same entries as the source tree the tests import (a few seconds); a

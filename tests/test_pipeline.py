@@ -53,8 +53,8 @@ def _published(out):
 
 def test_run_case_outputs_and_progress(short_run):
     out, res = short_run
-    for name in ("metrics.json", "metrics.md", "pose.png", "xy.png", "tau.png", "adaptive.png",
-                 "bag/metadata.yaml"):
+    for name in ("metrics.json", "metrics.md", "pose.png", "error.png", "xy.png", "tau.png",
+                 "adaptive.png", "steps.png", "bag/metadata.yaml"):
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
     assert "%" in res.stdout and "ETA" in res.stdout, "progress with percent and ETA"
     assert "| paper |" in res.stdout, "metrics printed beside the paper's column"
@@ -289,7 +289,11 @@ def test_a_node_killed_mid_run_is_named_with_its_signal_and_time_and_the_run_is_
 
 
 @pytest.mark.parametrize("args, needle", [
-    (["--case", "4"], "--case"),
+    (["--case", "5"], "--case"),
+    (["--redundant", "--controller", "external"], "--redundant"),
+    (["--faults", "time_s=10 controller=a mode=crash"], "needs the redundant pair"),
+    (["--case", "4", "--faults", "time_s=10 controller=c mode=crash"], "unknown controller"),
+    (["--case", "4", "--duration", "60", "--fail-at", "60"], "never happen"),
     (["--case", "1", "--fail-at", "10"], "--fail-at"),
     (["--case", "3", "--fail-at", "soon"], "--fail-at"),
     (["--case", "3", "--fail-at", "3600"], "never happen"),
@@ -388,10 +392,18 @@ def test_compare_rejects_bad_arguments_before_any_run(tmp_path, args, needle):
     assert not (tmp_path / "c" / "runs").exists(), "no run was started"
 
 
-def test_compare_takes_steps_or_duration_not_both(tmp_path, capsys):
-    from dps_studies.compare import main
-    assert main(["--core", "--steps", "5", "--duration", "1", "--out", str(tmp_path)]) == 2
-    assert capsys.readouterr().err.strip() == "compare: --steps and --duration: give one"
+@pytest.mark.parametrize("args, line", [
+    (["--core", "--steps", "5", "--duration", "1"], "--steps and --duration: give one"),
+    (["--steps", "5"], "--steps: only with --core (ROS runs take --duration)"),
+    (["--core", "--lean"], "--lean: only for ROS runs, not with --core"),
+    (["--runs", "x", "--observer", "on"], "--runs: the runs are made already (no --duration "
+                                          "or --observer)"),
+])
+def test_compare_refuses_an_option_its_mode_would_ignore(tmp_path, capsys, args, line):
+    from dps_tools.compare_runs import main
+    assert main([*args, "--out", str(tmp_path / "c")]) == 2
+    assert capsys.readouterr().err.strip() == f"compare.sh: {line}"
+    assert not (tmp_path / "c").exists()
 
 
 def test_compare_core_and_ros_give_tables_beside_the_paper(tmp_path):

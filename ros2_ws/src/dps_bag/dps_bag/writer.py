@@ -8,30 +8,18 @@
         .close()            -> final metadata (rosbag2_bagfile_information dict)
 
 Layout: <path>/<name>_0.mcap, <name>_1.mcap, ... (<name> = the directory's base name) and
-metadata.yaml (rosbag2 Jazzy, version 9). Schemas are ros2msg with rosbag2's concatenated
-definition text, channels cdr with {'offered_qos_profiles', 'topic_type_hash'} metadata, as
-rosbag2's MCAP plugin writes them; compression is MCAP chunk compression (so metadata.yaml
-says compression_format '' and compression_mode '').
-
-Order: every file is written in log-time order and the splits do not overlap (file i's last
-log time <= file i+1's first), so streaming readers and players see a sorted stream.
-Messages pass through a reorder buffer (a heap keyed by log time) that holds each message
-until the newest log time seen (or the clock given to tick()) is `reorder_window_ns` past
-it; within the window any arrival order is repaired. Two rules keep the output sorted
-when the input is not:
-  - topic order: a message earlier than the previous message of its topic gets that
-    message's log time (a topic's messages keep their arrival order, which is the DDS
-    delivery order);
-  - late: a message earlier than the window edge (the last log time written) is written at
-    once with the edge as its log time.
-Both are counted (stats: 'late', 'late_max_ns', 'topic_order'). The buffer holds at most
-the messages of the last `reorder_window_ns` of log time (rate x window); 0 = no buffer.
-
-Splits are decided on the sorted stream: a file is closed before the first message at or
-beyond its first log time + `split_duration_ns`, or once its on-disk size (flushed chunks)
-reached `split_size_bytes`. Closing a split finishes the MCAP file (summary, footer, fsync)
-and atomically rewrites metadata.yaml describing every closed file, so a SIGKILL loses at
-most the open split and the reorder buffer.
+metadata.yaml (rosbag2 Jazzy, version 9), schemas and channels as rosbag2's MCAP plugin
+writes them, MCAP chunk compression. Every file is in log-time order and the splits do not
+overlap: a reorder buffer (a heap) holds each message until the newest log time seen (or
+the clock given to tick()) is ``reorder_window_ns`` past it; a message earlier than its
+topic's previous one gets that one's log time (stats 'topic_order'), one earlier than the
+last written gets that edge (stats 'late', 'late_max_ns'). Splits are decided on the sorted
+stream (``split_duration_ns``, ``split_size_bytes``); closing one finishes its file (fsync)
+and rewrites metadata.yaml atomically. The open chunk is written out once it spans
+``chunk_interval_ns`` of log time (or holds ``chunk_size`` bytes) and each file starts with
+a metadata record holding custom_data, so a SIGKILL loses about ``reorder_window_ns`` +
+``chunk_interval_ns`` of messages: dps_bag.reindex salvages every complete chunk of the cut
+file. The full rules: docs/bags.md.
 """
 import heapq
 import os
@@ -53,6 +41,7 @@ from dps_bag.metadata import (
     topic_entry,
     write_metadata,
 )
+from dps_bag.salvage import RECORDING
 from dps_bag.typestore import dps_msg_dir, typestore
 
 DELIMITER = "=" * 80 + "\n"
@@ -167,6 +156,7 @@ class _File:
     last: int = None
     opened_ns: int = 0
     messages: int = 0
+    chunk_first: int = None    # log time of the open chunk's first message
 
 
 class BagWriter:
@@ -177,7 +167,7 @@ class BagWriter:
 
     def __init__(self, path, *, compression="zstd", chunk_size=1 << 20, split_duration_ns=0,
                  split_size_bytes=0, reorder_window_ns=0, custom_data=None,
-                 library="dps_bag", store=None):
+                 library="dps_bag", store=None, chunk_interval_ns=0):
         from mcap.writer import CompressionType
         if compression not in ("zstd", "none"):
             raise BagError(f"compression {compression!r}: must be zstd or none")
@@ -193,6 +183,7 @@ class BagWriter:
         self.split_duration_ns = int(split_duration_ns)
         self.split_size_bytes = int(split_size_bytes)
         self.reorder_window_ns = int(reorder_window_ns)
+        self.chunk_interval_ns = int(chunk_interval_ns)
         self.custom_data = dict(custom_data or {})
         self.library = library
         self._store = store
@@ -246,6 +237,7 @@ class BagWriter:
         stream = open(path, "xb")
         writer = Writer(stream, chunk_size=self.chunk_size, compression=self._ctype)
         writer.start(profile="ros2", library=self.library)
+        writer.add_metadata(RECORDING, {"custom_data": yamlio.dump(self.custom_data)})
         f = _File(path=path, stream=stream, writer=writer, opened_ns=time.time_ns())
         for tid in range(len(self.topics)):
             self._register(f, tid)
@@ -334,6 +326,16 @@ class BagWriter:
             f.first = log_time
         f.last = log_time
         self._edge = log_time
+        if f.chunk_first is None:
+            f.chunk_first = log_time
+        self._chunk_due(f, log_time)
+
+    def _chunk_due(self, f, now_ns):
+        """Write the open chunk out once it spans chunk_interval_ns (see Chunks)."""
+        if self.chunk_interval_ns and f.chunk_first is not None and \
+                now_ns - f.chunk_first >= self.chunk_interval_ns:
+            f.writer.flush()
+            f.chunk_first = None
 
     def _due(self, f, log_time):
         if self.split_duration_ns and log_time - f.first >= self.split_duration_ns:
@@ -349,6 +351,8 @@ class BagWriter:
         self._release(int(now_ns) - self.reorder_window_ns)
         watermark = self._watermark
         f = self._file
+        if f is not None:
+            self._chunk_due(f, int(now_ns))
         if f is not None and f.messages and self.split_duration_ns and \
                 watermark - f.first >= self.split_duration_ns:
             self.split()

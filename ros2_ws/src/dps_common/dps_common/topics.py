@@ -21,6 +21,7 @@ import importlib
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from dps_common import stamps
+from dps_common.faults import PAIR
 
 STATE = "state"
 TAU = "tau"
@@ -37,6 +38,7 @@ THRUST_ALLOCATION = "thrusters/allocation"
 
 EARTH_FRAME = "odom_ned"      # REP-156 draft: earth-fixed NED
 BODY_FRAME = "base_link_fsd"  # REP-156 draft: body forward-starboard-down
+VIEW_FRAME = "odom"           # REP-105: the ENU counterpart of odom_ned (3D views' root)
 
 
 #: History depth of the suite's publishers and subscriptions.
@@ -113,3 +115,27 @@ SUITE_TOPICS.update({
     STATE_ESTIMATE: ("dps_msgs/msg/VesselState", publisher_qos),
     BIAS_ESTIMATE: ("geometry_msgs/msg/WrenchStamped", publisher_qos),
 })
+
+# the operator setpoint (a live run's new station: dps_control/waypoint_node)
+SETPOINT = "setpoint"
+SUITE_TOPICS[SETPOINT] = ("geometry_msgs/msg/PoseStamped", publisher_qos)
+# a redundant controller pair (dps_control selector_node, redundancy_node): each member in
+# its own namespace controller_<name> publishes tau and controller/heartbeat there and
+# serves controller/get_state; the selector forwards the online one's tau and status
+SELECTOR_STATUS = "selector/status"
+HEARTBEAT = "controller/heartbeat"
+STATE_SERVICE = "controller/get_state"
+PAIR_NAMES = PAIR
+
+
+def pair_namespace(name):
+    """Namespace (relative) of the pair member ``name``: ``controller_a``, ``controller_b``."""
+    return f"controller_{name}"
+
+
+SUITE_TOPICS[SELECTOR_STATUS] = ("dps_msgs/msg/SelectorStatus", publisher_qos)
+for _name in PAIR_NAMES:
+    SUITE_TOPICS[f"{pair_namespace(_name)}/{TAU}"] = ("dps_msgs/msg/ControlForce",
+                                                     publisher_qos)
+    SUITE_TOPICS[f"{pair_namespace(_name)}/{HEARTBEAT}"] = ("dps_msgs/msg/ControllerHeartbeat",
+                                                           publisher_qos)

@@ -1,6 +1,7 @@
 """Thrust allocation: the generalized force tau -> one command per thruster (pure: numpy).
 
-The problem solved every step (one vessel; m thrusters of a dps_common.thrusters layout):
+``Allocator`` solves, every step, for the m thrusters of a dps_common.thrusters layout
+(body FSD frame; tau in N, N, N*m, thrusts T in N)::
 
     minimise   sum_i (T_i / T_max,i)^2  +  w sum_j p_j (e_j / S_j)^2
     over T     with  e = tau - tau_fixed - B(alpha) T          (the force error: the slack)

@@ -1,8 +1,12 @@
 """Dynamic-positioning controllers: fuzzy, MCF, AFC, RAFC and PID (spec section 4).
 
 Pure core: numpy only (no rclpy, no dps_sim). One controller object drives a batch of B
-vessels; every ``update`` takes the state and reference of step k and returns the force of
-step k (body frame, N and N*m), saturated per DOF.
+vessels; every ``update(eta, nu, eta_d, eta_d_dot)`` takes the state (eta NED m, m, rad; nu
+body m/s, m/s, rad/s) and reference of step k and returns the force of step k (body frame,
+N and N*m), saturated per DOF. Per DOF, with m, d the diagonals of the nominal M, D:
+``e = J(psi)^T (eta - eta_d)`` (heading wrapped), ``e_dot = nu - J(psi)^T eta_d_dot``,
+``Kp = m wn^2``, ``Kd = 2 zeta wn m - d``, ``U = tau_max``, ``s = e_dot + lambda e`` with
+``lambda = Kp / Kd``; around the origin the initial fuzzy system is the PD law -Kd s.
 
 Common definitions (spec section 4), per DOF i = surge, sway, yaw with m_i, d_i the diagonals
 of the nominal M, D::
@@ -25,11 +29,13 @@ see docs/departures.md for where this departs from the paper):
   per DOF, position -> velocity command, velocity error -> force, and a fuzzy integral stage
   with conditional integration.
 - ``afc``: Wang's direct adaptive fuzzy control, ``theta <- Proj(theta - Ts gamma s xi)``
-  with anti-windup and optional leakage toward theta(0).
-- ``rafc``: AFC plus the H-infinity robust term ``delta_RC = k_RC s``,
-  ``k_RC = kappa (g^2 + 1) / (2 g^2) U / Edot``.
-- ``pid``: Fossen's nonlinear MIMO PID,
-  ``tau = -Kp J^T (eta - eta_d) - Ki J^T int(eta - eta_d) - Kd (nu - J^T eta_d_dot)``.
+  with anti-windup and optional leakage toward theta(0);
+- ``rafc``: AFC plus the H-infinity robust term ``delta_RC = k_RC s``;
+- ``pid``: Fossen's nonlinear MIMO PID.
+
+``make_controller(name, ...)`` builds a registered law (dps_control.laws) or a
+``module:Class``; each class has its gains dataclass ``gains_class``. The definitions in
+full: docs/architecture.md; where they depart from the paper: docs/departures.md.
 """
 from __future__ import annotations
 
@@ -50,13 +56,15 @@ __all__ = [
     "CONTROLLERS", "DOFS", "PAPER_DELTA_MAX", "ATTAINED_TOL", "ControlOutput", "PDGains",
     "IntegralGains", "AdaptiveGains", "RobustAdaptiveGains", "gains_for", "make_controller",
     "saturate",
-    "body_errors",
+    "body_errors", "STATE_VERSION",
 ]
 
 #: the registered laws (dps_control.laws), in table order
 CONTROLLERS = tuple(LAWS)
 #: Paper's projection bounds on the fuzzy consequents (N, N, N*m), section 4.3.
 PAPER_DELTA_MAX = (9.3435e6, 8.4121e6, 1.5025e7)
+#: Version of the state export_state() gives; import_state() refuses any other.
+STATE_VERSION = 1
 
 
 # --------------------------------------------------------------------------- helpers
@@ -301,8 +309,53 @@ class _Controller:
         self.gains = gains
 
     # -- to be specialised
+    #: names of the arrays that make the law's state (export_state / import_state)
+    state_fields = ()
+
     def reset(self):
         """Return to the initial state (theta(0), zero integrators)."""
+
+    def export_state(self):
+        """Return the law's state: {"version", "law", field: array copy} (plain numpy).
+
+        The fields (``state_fields``) are everything the next updates depend on: adaptive
+        parameters, integrators. With use_applied_force on and an update pending, the state
+        before that update (the pending step is not part of it).
+        """
+        out = {"version": STATE_VERSION, "law": self.name}
+        out.update({f: np.array(getattr(self, f), copy=True) for f in self.state_fields})
+        return out
+
+    def import_state(self, state):
+        """Take over ``state`` (export_state of a controller of the same law, batch, version).
+
+        A pending update is dropped. Anything else (another version or law, a missing,
+        extra, misshapen or non-finite array) raises a one-line ValueError and changes
+        nothing.
+        """
+        if state.get("version") != STATE_VERSION:
+            raise ValueError(f"{self.name}: state version {state.get('version')!r}, this "
+                             f"controller reads version {STATE_VERSION}")
+        if state.get("law") != self.name:
+            raise ValueError(f"{self.name}: the state is of law {state.get('law')!r}")
+        names = set(state) - {"version", "law"}
+        if names != set(self.state_fields):
+            raise ValueError(f"{self.name}: state arrays {sorted(names)}, expected "
+                             f"{sorted(self.state_fields)}")
+        new = {}
+        for f in self.state_fields:
+            old = getattr(self, f)
+            value = np.asarray(state[f])
+            if value.shape != old.shape or not np.isfinite(value).all():
+                raise ValueError(f"{self.name}: state {f!r} has shape {value.shape} (expected "
+                                 f"{old.shape}) or holds NaN/Inf")
+            cast = value.astype(old.dtype)
+            if not np.array_equal(cast, value):
+                raise ValueError(f"{self.name}: state {f!r} is not of type {old.dtype}")
+            new[f] = cast
+        for f, value in new.items():
+            getattr(self, f)[...] = value       # in place: a field may be a kernel's array
+        self._pending = None
 
     def _compute(self, eta, nu, eta_d, eta_d_dot):  # pragma: no cover - abstract
         raise NotImplementedError

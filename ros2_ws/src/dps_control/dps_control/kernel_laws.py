@@ -8,9 +8,9 @@ caller may replace one, per vessel too, e.g. a broken law for a negative control
 ``params()`` lays them out as the kernels' parameters ``P`` (B, P_SIZE) at every update.
 Its state is plain arrays (B vessels): ``theta`` (B, 3, 25)
 and ``n_blocked`` (B, 3) int of the adaptive laws, ``integral`` (mcf, body frame) or
-``z`` (pid, earth frame) (B, 3). ``state_arrays()`` returns the law's state by name (the
-arrays themselves) and ``load_state(mapping)`` copies such a mapping back in, so the state
-of a controller can be exported and taken over by another. ``kernel_law`` names the law
+``z`` (pid, earth frame) (B, 3), named by ``state_fields``: ``state_arrays()`` returns them
+(the arrays themselves), ``export_state`` / ``import_state`` (dps_control.controllers) copy
+them out and back in, so a redundant pair can take over a state. ``kernel_law`` names the law
 for the compiled closed loop (dps_loop), which calls the same kernels.
 """
 import numpy as np
@@ -30,8 +30,6 @@ class KernelLaw(_Controller):
     """A law computed by dps_control.control_kernels (see the module docstring)."""
 
     kernel_law = ck.FUZZY
-    #: names of the state arrays (state_arrays)
-    state_names = ()
 
     def __init__(self, vessel, dt, batch, gains):
         self._work = np.zeros(16)
@@ -80,19 +78,7 @@ class KernelLaw(_Controller):
 
     def state_arrays(self):
         """Return the law's state by name: the controller's own arrays (not copies)."""
-        return {name: getattr(self, name) for name in self.state_names}
-
-    def load_state(self, state):
-        """Copy the named arrays of ``state`` (as state_arrays gives them) into the state."""
-        for name in self.state_names:
-            if name not in state:
-                raise ValueError(f"{self.name}: load_state needs {name!r}")
-            target = getattr(self, name)
-            value = np.asarray(state[name])
-            if value.shape != target.shape:
-                raise ValueError(f"{self.name}: {name} must have shape {target.shape}, "
-                                 f"got {value.shape}")
-            target[...] = value
+        return {name: getattr(self, name) for name in self.state_fields}
 
     def _compute(self, eta, nu, eta_d, eta_d_dot):
         B = self.batch
@@ -131,7 +117,7 @@ class AFCController(KernelLaw):
     robust = False
     gains_class = AdaptiveGains
     kernel_law = ck.AFC
-    state_names = ("theta", "n_blocked")
+    state_fields = ("theta", "n_blocked")
 
     def _law_gains(self, gains):
         self.delta_max = np.array(gains.delta_max)
@@ -196,7 +182,7 @@ class MCFController(_IntegratingLaw):
 
     name = "mcf"
     kernel_law = ck.MCF
-    state_names = ("integral",)
+    state_fields = ("integral",)
 
     def __init__(self, vessel, dt, batch, gains):
         super().__init__(vessel, dt, batch, gains)
@@ -229,7 +215,7 @@ class PIDController(_IntegratingLaw):
     name = "pid"
     uses_fuzzy = False
     kernel_law = ck.PID
-    state_names = ("z",)
+    state_fields = ("z",)
 
     @property
     def z(self):

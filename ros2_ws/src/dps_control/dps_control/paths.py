@@ -53,8 +53,8 @@ class PathConfig:
     """Which path a run follows: a case of the paper or a file, and its tail."""
 
     path: str = setting("case1", "path: case1 (paper Table 3), case2 (Table 5), case3 "
-                        "(hold one pose: single-failure station keeping) or file",
-                        choices=("case1", "case2", "case3", "file"))
+                        "(hold one pose: single-failure station keeping), case4 (the same "
+                        "pose) or file", choices=("case1", "case2", "case3", "case4", "file"))
     path_file: str = setting("", "CSV or YAML path file (time_s, x_m, y_m, psi_deg), with "
                              "path:=file")
     tail_s: float = setting(TAIL_S, "time after the last waypoint until the path is "
@@ -120,22 +120,22 @@ def case3_path():
 
 
 def case_path(case):
-    """Path table of ``"case1"``, ``"case2"`` or ``"case3"``."""
+    """Path table of ``"case1"``, ``"case2"``, ``"case3"`` or ``"case4"`` (case 3's path)."""
     if case == "case1":
         return case1_path()
     if case == "case2":
         return case2_path()
-    if case == "case3":
+    if case in ("case3", "case4"):
         return case3_path()
-    raise ValueError(f"unknown case {case!r}; expected 'case1', 'case2' or 'case3'")
+    raise ValueError(f"unknown case {case!r}; expected 'case1', 'case2', 'case3' or 'case4'")
 
 
 def case_duration(case):
     """Run length of a case: last waypoint time plus the 300 s tail (8700 s, 11100 s).
 
-    Case 3 holds one pose for CASE3_DURATION_S (3600 s).
+    Cases 3 and 4 hold one pose for CASE3_DURATION_S (3600 s).
     """
-    if case == "case3":
+    if case in ("case3", "case4"):
         return CASE3_DURATION_S
     return float(case_path(case)[-1, 0] + TAIL_S)
 
@@ -391,6 +391,24 @@ class ReferenceGenerator:
         self.end_time = self.schedule.end_time
         self.k = 0
         self.sample = None
+        self.station = None   # an operator setpoint held instead of the path (hold())
+
+    def hold(self, eta):
+        """Steer to the station ``eta`` (x m, y m, psi rad) from the next step on; return it.
+
+        An operator setpoint: the steps already produced keep their references; from step
+        ``k`` (the next one) the reference model's target is ``eta`` instead of the path's
+        waypoint (the path's later rows are dropped; ``index`` and ``finished`` still follow
+        the path's clock). A ValueError (one line) for anything but 3 finite numbers.
+        """
+        try:
+            station = np.array([float(v) for v in eta])
+        except (TypeError, ValueError):
+            raise ValueError(f"setpoint {eta!r}: must be 3 numbers (x m, y m, psi rad)") from None
+        if station.shape != (3,) or not np.all(np.isfinite(station)):
+            raise ValueError(f"setpoint {station.tolist()}: must be 3 finite numbers")
+        self.station = station
+        return self.k
 
     def advance_to(self, step):
         """Run the model forward to ``step`` and return its ReferenceSample.
@@ -402,6 +420,8 @@ class ReferenceGenerator:
         while self.k <= step:
             t = self.k * self.dt
             target, index = self.schedule.target(t)
+            if self.station is not None:
+                target = self.station
             eta_d, eta_d_dot = self.model.step(target)
             self.sample = ReferenceSample(eta_d, eta_d_dot, target, index,
                                           self.schedule.finished(t))

@@ -1,14 +1,16 @@
 """score: metrics (spec section 6) and figures of a recorded run.
 
-    score BAG [--out DIR] [--case 1|2|3] [--controller NAME] [--seed N] [--wall-time S]
-              [--partial] [--no-plots] [--thrusters FILE]
+    score BAG [OPTIONS]       (the options: dps_eval.score_args)
 
 Writes DIR/metrics.json, DIR/metrics.md (beside the paper's column for the controller) and
-the figures pose.png, xy.png, tau.png, adaptive.png, steps.png (DIR defaults to the bag's
-parent). With environment/force in the bag, metrics.json has the disturbance L2 gain.
+the figures pose.png, error.png, xy.png, tau.png, adaptive.png, steps.png (DIR defaults to
+the bag's parent), each titled with case, controller and seed. With environment/force in
+the bag, metrics.json has the disturbance L2 gain.
 The path (raw waypoints) comes from the bag's `path` topic; case, controller and seed from
-the options, else from the bag's metadata (custom_data), else from controller/status.
-Bad input (missing/truncated bag, missing topics) gives one line and exit code 2.
+the bag's metadata (custom_data), else from controller/status, else from the options (an
+option that contradicts the bag is refused). A run too short for any waypoint step to be
+scored gets ``unscored`` (why, one line) in metrics.json and instead of the table. Bad
+input (missing/truncated bag, missing topics) gives one line and exit code 2.
 """
 import json
 import sys
@@ -18,25 +20,39 @@ import numpy as np
 import yaml
 from dps_bag import METADATA, BagError, arrays_from_messages, bag_summary, read_bag
 from dps_common import stamps
-from dps_common.cli import OneLineParser, UsageError
+from dps_common.cli import UsageError
 from dps_common.marine import quaternion_to_yaw
 from dps_common.thrusters import load_layout
 from dps_common.vessel import default_vessel
 
 from dps_eval import plots
+from dps_eval.changeover import changeover_markdown, changeover_metrics, events_from_messages
 from dps_eval.estimation import (
     add_core_observer_metrics,
     add_observer_metrics,
     estimation_markdown,
     observer_run,
 )
-from dps_eval.metrics import METRIC_KEYS, PAPER_TABLES, compute_metrics, markdown_table
-from dps_eval.station import core_station_metrics, held_pose, station_metrics
+from dps_eval.metrics import (
+    AXES,
+    METRIC_KEYS,
+    PAPER_TABLES,
+    compute_metrics,
+    markdown_table,
+)
+from dps_eval.score_args import build_parser
+from dps_eval.station import (
+    FOOTPRINT_RADIUS_M,
+    core_station_metrics,
+    held_pose,
+    station_metrics,
+)
 
 REQUIRED = ("state", "tau", "path")
 OPTIONAL = ("reference", "controller/status", "environment/force")  # figures, L2 gain
 THRUSTER_TOPICS = ("thrusters/state", "thrusters/allocation")      # thruster runs (case 3)
 OPTIONAL += ("state_estimate", "sensors/measurement")  # observer metrics, figure
+OPTIONAL += ("selector/status",)    # a redundant controller pair: the changeover
 
 
 def path_table(path_msg):
@@ -112,6 +128,8 @@ def load_run(bag):
         run["status"] = arrays_from_messages(data["controller/status"])
         run["info"].setdefault("controller", str(run["status"]["controller"][-1]))
     run.update(observer_run(data, run["step"]))
+    run["selector"] = (events_from_messages(data["selector/status"])
+                       if data.get("selector/status") else None)
     return run
 
 
@@ -183,6 +201,7 @@ def score_arrays(t, eta, path, saturated=None, disturbance=None, **info):
     out["saturation_fraction"] = m["saturation_fraction"]
     out["sim_time_s"] = m["sim_time_s"]
     out["wall_time_s"] = info.get("wall_time_s")
+    out["unscored"] = unscored_reason(m, path, info.get("case"))
     out["per_step"] = m["per_step"]
     return out
 
@@ -206,7 +225,49 @@ def score_core_run(run, b, sc, **info):
     add_core_observer_metrics(run, b, metrics)
     if sc.actuation == "thrusters":
         metrics.update(core_station_metrics(run, sc, load_layout(sc.thrusters_file), b))
+    if "changeovers" in run:   # the states a step followed, as a bag is scored
+        k = len(run["eta_d"])
+        metrics["changeover"] = changeover_metrics(
+            run["t"][:k], run["eta"][b, :k], held_pose(sc.path, run["eta_d"]),
+            run["changeovers"][b])
     return metrics
+
+
+def check_labels(recorded, **given):
+    """Refuse a given case, controller or seed that contradicts the bag's (ValueError).
+
+    ``recorded``: the bag's custom_data (run_case writes case, controller and seed there; the
+    controller may come from controller/status); None in ``given``: not given.
+    """
+    for key, value in given.items():
+        if value is None or recorded.get(key) in (None, ""):
+            continue
+        if str(value) != str(recorded[key]):
+            raise ValueError(f"--{key} {value} contradicts the bag, which records {key} "
+                             f"{recorded[key]} (its metadata); leave --{key} out")
+
+
+def unscored_reason(m, path, case=None):
+    """Why a run scored no waypoint step (one line), or None (a step scored, or none to score).
+
+    ``m``: compute_metrics' result; ``path``: the (M, 4) waypoint table. A path without steps
+    (station keeping) has nothing to score and gets None.
+    """
+    if m["per_step"]:
+        return None
+    p = np.asarray(path, dtype=float)
+    least = compute_metrics.__kwdefaults__["min_step_m"]     # what counts as a step
+    axes = slice(1, 1 + len(AXES))
+    steps = [k for k in range(1, len(p)) if np.any(np.abs(p[k, axes] - p[k - 1, axes])
+                                                     >= least - 1e-9)]
+    if not steps:
+        return None
+    k = steps[0]
+    end = f"{p[k + 1, 0]:g} s" if k + 1 < len(p) else "the end of the path"
+    whose = f"case {case}'s" if case else "the path's"
+    why = f" ({m['skipped'][0]['reason']})" if m["skipped"] else ""
+    return (f"no waypoint step settled in the {m['sim_time_s']:g} s run: {whose} first step "
+            f"is scored from {p[k, 0]:g} s to {end}{why}")
 
 
 def _int_or_none(value):
@@ -226,6 +287,7 @@ def score_bag(bag, out_dir=None, case=None, controller=None, seed=None, wall_tim
     """
     run = load_run(bag)
     info = run["info"]
+    check_labels(info, case=case, controller=controller, seed=seed)
     reference = reference or info.get("reference")
     case = _int_or_none(case if case is not None else info.get("case"))
     controller = controller or info.get("controller")
@@ -247,12 +309,17 @@ def score_bag(bag, out_dir=None, case=None, controller=None, seed=None, wall_tim
     if run["thrusters"] is not None:
         metrics.update(thruster_scores(run, thrusters_file))
         metrics["thrusters_file"] = thrusters_file or ""
+    if run["selector"] is not None:
+        metrics["changeover"] = changeover_metrics(run["t"], run["eta"],
+                                                   held_pose(run["path"], run["eta_d"]),
+                                                   run["selector"])
     out = Path(out_dir) if out_dir else Path(bag).resolve().parent
     out.mkdir(parents=True, exist_ok=True)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, allow_nan=False) + "\n")
-    title = f"case {case}, {controller}, seed {seed}" + (" (partial run)" if partial else "")
-    table = metrics_markdown(metrics, title, paper)
+    table = metrics_markdown(metrics, run_label(metrics), paper)
     (out / "metrics.md").write_text(table + "\n")
+    if metrics["unscored"]:
+        table = metrics["unscored"]
     if plots:
         write_plots(run, out, metrics)
     return metrics, table
@@ -263,9 +330,12 @@ def metrics_markdown(metrics, title, paper=None):
 
     The blocks are separated by blank lines: a line right under a table reads as a row.
     """
-    blocks = [f"# Metrics: {title}", markdown_table(metrics, paper=paper).strip("\n")]
+    blocks = [f"# Metrics: {title}", metrics.get("unscored")
+              or markdown_table(metrics, paper=paper).strip("\n")]
     if "failure" in metrics:
         blocks.append(failure_table(metrics))
+    if "changeover" in metrics:
+        blocks.append(changeover_markdown(metrics["changeover"]))
     blocks.append(estimation_markdown(metrics).strip("\n"))
     return "\n\n".join(b for b in blocks if b)
 
@@ -294,67 +364,90 @@ def failure_table(metrics):
     return "\n".join(rows)
 
 
+def run_label(info):
+    """Title of a run's table and figures: "case 1, rafc, seed 0" (metrics or custom_data).
+
+    ", raw waypoint steps" is added for the paper's mode, " (partial run)" for a partial
+    run; a missing field reads "?".
+    """
+    def field(key):
+        v = info.get(key)
+        return "?" if v is None or v == "" else v
+    text = f"case {field('case')}, {field('controller')}, seed {field('seed')}"
+    if info.get("reference") == "raw_steps":
+        text += ", raw waypoint steps"
+    return text + (" (partial run)" if info.get("partial") else "")
+
+
+def _footprint(path, metrics):
+    """(radius for xy.png, radius for error.png or None) of a run.
+
+    The radius its station keeping was scored against (metrics ``failure``), else
+    dps_eval.station.FOOTPRINT_RADIUS_M; error.png marks it for station keeping only (a
+    thruster run or a single-waypoint path).
+    """
+    scored = ((metrics.get("failure") or {}).get("time_outside_m") or {}).get("radius_m")
+    radius = FOOTPRINT_RADIUS_M if scored is None else scored
+    keeping = scored is not None or len(np.asarray(path)) == 1
+    return radius, (radius if keeping else None)
+
+
 def write_plots(run, out, metrics=None):
-    """Write pose.png, xy.png, tau.png, adaptive.png (with status) and steps.png.
+    """Write pose.png, error.png, xy.png, tau.png, adaptive.png (with status), steps.png.
 
     steps.png shows the scored steps: overshoot against the settled value and the waypoint,
-    settled offset.
+    settled offset; thruster runs add thrusters.png and allocation.png, observer runs
+    estimate.png. Every title names case, controller and seed (``run_label``).
     """
+    metrics = metrics or {}
     t, eta, path = run["t"], run["eta"], run["path"]
-    if metrics is not None and metrics.get("per_step"):
-        plots.plot_steps(metrics["per_step"], out / "steps.png")
-    failure = (metrics or {}).get("failure") or {}
-    fail_s, footprint, fail_i = failure.get("time_s"), None, None
-    if fail_s is not None:
-        p = np.asarray(path, dtype=float)
-        held = p[max(int(np.searchsorted(p[:, 0], fail_s, side="right")) - 1, 0)]
-        radius = (failure.get("time_outside_m") or {}).get("radius_m")
-        footprint = None if radius is None else (held[1], held[2], radius)
-        fail_i = min(int(np.searchsorted(t, fail_s)), len(t) - 1)
-    plots.plot_pose(t, eta, run["eta_d"], path, out / "pose.png", failure_s=fail_s)
-    plots.plot_xy(eta, run["eta_d"], path, out / "xy.png", footprint=footprint,
-                  failure_index=fail_i)
-    plots.plot_tau(run["tau_t"], run["tau"], default_vessel().tau_max, out / "tau.png")
+    label = run_label({**run.get("info", {}), **{k: v for k, v in metrics.items()
+                                                 if v is not None}})
+    if metrics.get("per_step"):
+        plots.plot_steps(metrics["per_step"], out / "steps.png", label=label)
+    fail_s = (metrics.get("failure") or {}).get("time_s")
+    fail_i = None if fail_s is None else min(int(np.searchsorted(t, fail_s)), len(t) - 1)
+    radius, keeping = _footprint(path, metrics)
+    plots.plot_pose(t, eta, run["eta_d"], path, out / "pose.png", failure_s=fail_s,
+                    label=label)
+    plots.plot_error(t, eta, run["eta_d"], path, out / "error.png", footprint=keeping,
+                     failure_s=fail_s, label=label)
+    plots.plot_xy(eta, run["eta_d"], path, out / "xy.png", footprint=radius,
+                  failure_index=fail_i, label=label)
+    plots.plot_tau(run["tau_t"], run["tau"], default_vessel().tau_max, out / "tau.png",
+                   label=label)
     th = run.get("thrusters")
     if th is not None and len(th["t"]):
-        fail = (metrics or {}).get("failure", {}).get("time_s")
-        lay = load_layout((metrics or {}).get("thrusters_file") or None)
+        lay = load_layout(metrics.get("thrusters_file") or None)
         plots.plot_thrusters(th["t"], th["thrust"], lay.T_max, th["names"],
-                             out / "thrusters.png", failure_s=fail,
+                             out / "thrusters.png", failure_s=fail_s,
                              t_alloc=th.get("alloc_t"), tau_demand=th.get("tau_demand"),
-                             tau_allocated=th.get("tau_allocated"))
+                             tau_allocated=th.get("tau_allocated"), label=label)
     if run.get("eta_hat") is not None:   # observer estimate beside the truth
-        plots.plot_estimate(t, eta, run["eta_hat"], out / "estimate.png", gnss=run.get("gnss"))
+        plots.plot_estimate(t, eta, run["eta_hat"], out / "estimate.png", gnss=run.get("gnss"),
+                            label=label)
     st = run["status"]
     if st is not None and len(st["t"]):
         plots.plot_adaptive(st["t"], st["theta_min"], st["theta_max"], st["theta_norm"],
-                            out=out / "adaptive.png")
+                            out=out / "adaptive.png", label=label)
 
 
 def main(argv=None):
     """Score a bag from the command line; print the table. Bad input: one line, exit 2."""
-    ap = OneLineParser(prog="score", description="Score a recorded DPS run.")
-    ap.add_argument("bag")
-    ap.add_argument("--out")
-    ap.add_argument("--case", type=int, choices=(1, 2, 3))
-    ap.add_argument("--thrusters", help="thruster layout of the run (default: Northern "
-                    "Clipper)")
-    ap.add_argument("--controller")
-    ap.add_argument("--seed", type=int)
-    ap.add_argument("--wall-time", type=float, dest="wall_time")
-    ap.add_argument("--partial", action="store_true")
-    ap.add_argument("--no-plots", action="store_true")
     try:
-        args = ap.parse_args(argv)
+        args = build_parser().parse_args(argv)
     except UsageError as exc:
         print(f"score: {exc}", file=sys.stderr)
         return 2
     try:
-        _, table = score_bag(args.bag, args.out, args.case, args.controller, args.seed,
-                             args.wall_time, args.partial, not args.no_plots,
-                             thrusters_file=args.thrusters)
+        metrics, table = score_bag(args.bag, args.out, args.case, args.controller, args.seed,
+                                   args.wall_time, args.partial, not args.no_plots,
+                                   thrusters_file=args.thrusters)
     except (BagError, ValueError, OSError) as exc:
         print(f"score: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    if metrics["unscored"]:
+        print(f"score: {args.bag}: {metrics['unscored']}", file=sys.stderr)
         return 2
     print(table)
     return 0

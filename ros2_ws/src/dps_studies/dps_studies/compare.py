@@ -1,36 +1,25 @@
 """compare: every controller on identical seas, our numbers beside the paper's tables.
 
-    python -m dps_studies.compare --case 1|2|3 --seeds 3 --out DIR [--core] [--raw-steps]
-                                [--controllers ...] [--steps N] [--runs DIR ...]
-
-Default: collect the metrics.json of finished ROS runs (scripts/compare.sh starts them with
-scripts/run_case.sh, one per controller and seed, all recorded) given with --runs.
---core: run the in-memory closed loop instead (dps_loop.core.run_core, batched over
-the seeds; a recorded lockstep run scores identically, tests/test_pipeline.py checks it).
---raw-steps: the paper's mode, the controllers follow the raw waypoint steps instead of
-the reference model (waypoint_node raw_steps:=true for ROS runs).
---observer on|both (core; scripts/compare.sh --observer on|both for ROS runs): the
-controllers on sensors and the wave-filtering observer ("<controller>+observer"), with
-"both" also on the true state, and DIR/table.json "observer": thrust variation and
-estimation errors, paired per seed against the same controller on the true state.
-Writes DIR/table.md, DIR/table.json (means, spreads, rankings and the paired statistics
-under "paired"), DIR/overlay.png (seed 0 of each controller), DIR/gains.png (disturbance
-L2 gains) and DIR/paired.png (paired differences of the paper's metrics).
-Case 3 (single-failure station keeping with thrusters): table.md/table.json hold the
-failure and thruster metrics per controller (CASE3_KEYS) and their paired statistics
-(dps_eval.metrics.paired_differences), and overlay.png.
+The tables of a comparison (scripts/compare.sh runs it: dps_tools.compare_runs):
+``core_results`` runs the in-memory closed loop (dps_loop.core.run_core, batched over the
+seeds; a recorded lockstep run scores identically); ``ros_results`` collects the
+metrics.json of finished ROS runs (run_case, one per controller and seed); ``write_outputs``
+writes DIR/table.md, DIR/table.json (means, spreads, rankings, the paired statistics under
+"paired"), DIR/overlay.png, DIR/gains.png and DIR/paired.png; case 3: the failure and
+thruster metrics (CASE3_KEYS) and their paired statistics (dps_eval.paired). Manual:
+docs/comparing.md.
 """
 import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
-from dps_common.cli import OneLineParser, UsageError, interrupt_on_signals, positive_number
-from dps_control.controllers import CONTROLLERS
-from dps_eval import plots
-from dps_eval.metrics import LABELS, _ci_cell, _ordered, comparison_table, paired_differences
+from dps_common.cli import UsageError, positive_number
+from dps_eval import plots_compare
+from dps_eval.comparison import comparison_data, comparison_markdown
+from dps_eval.metrics import LABELS, _ordered
 from dps_eval.observer_compare import observer_comparison
+from dps_eval.paired import ci_cell, paired_differences
 from dps_eval.score import load_run, score_core_run
 from dps_loop.core import run_core
 from dps_loop.observation import measurement_kinds
@@ -113,7 +102,7 @@ def case3_table(results):
               "better / n)):", "", "| quantity | a - b | difference |", "|---|---|---|"]
     for k, (_, label) in CASE3_KEYS.items():
         for row in data["paired"]["metrics"][k]:
-            lines.append(f"| {label} | {row['a']} - {row['b']} | {_ci_cell(k, row)} |")
+            lines.append(f"| {label} | {row['a']} - {row['b']} | {ci_cell(k, row)} |")
     return "\n".join(lines), data
 
 
@@ -131,24 +120,49 @@ def ros_results(run_dirs, raw_steps=False):
     return results, traces
 
 
-def write_outputs(results, traces, case, out, raw_steps=False):
-    """table.md, table.json, overlay.png, gains.png, paired.png in ``out``; the markdown."""
+def comparison(results, case, raw_steps=False):
+    """dps_eval.comparison.comparison_data of case 1 or 2 in a reference mode."""
+    data = comparison_data(results, case, REFERENCES[reference_mode(raw_steps)][1])
+    data["reference_mode"] = reference_mode(raw_steps)
+    return data
+
+
+def figure_label(case, raw_steps, seeds):
+    """Return what a comparison figure's title says of its runs: case, mode, seeds."""
+    n = len(seeds)
+    return (f"case {case}, {REFERENCES[reference_mode(raw_steps)][1].split(' (')[0]}, "
+            f"{n} seed{'s' if n != 1 else ''}")
+
+
+def write_outputs(results, traces, case, out, raw_steps=False, data=None):
+    """table.md, table.json, overlay.png, gains.png, paired.png in ``out``; the markdown.
+
+    ``data``: the comparison (``comparison``) when the caller has already made it, e.g.
+    with its verdicts adjusted over a larger family (dps_studies.results).
+    """
     out.mkdir(parents=True, exist_ok=True)
+    seeds = sorted({m["seed"] for runs in results.values() for m in runs
+                    if m.get("seed") is not None})
+    label = figure_label(case, raw_steps, seeds)
+    shown = "seed 0 of each shown" if seeds and seeds[0] == 0 else "one seed of each shown"
     if int(case) == 3:
         markdown, data = case3_table(results)
         (out / "table.md").write_text(markdown + "\n")
         (out / "table.json").write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
-        plots.plot_overlay(traces, scenario(3).path, out / "overlay.png")
+        plots_compare.plot_overlay(traces, scenario(3).path, out / "overlay.png",
+                           label=f"{label}; {shown}")
         return markdown
-    markdown, data = comparison_table(results, case, REFERENCES[reference_mode(raw_steps)][1])
-    data["reference_mode"] = reference_mode(raw_steps)
+    data = comparison(results, case, raw_steps) if data is None else data
+    markdown = comparison_markdown(data)
     (out / "table.md").write_text(markdown + "\n")
     (out / "table.json").write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
     sc = scenario(case)
-    plots.plot_overlay(traces, sc.path, out / "overlay.png")
-    plots.plot_gains(data, out / "gains.png")
+    plots_compare.plot_overlay(traces, sc.path, out / "overlay.png",
+                       label=f"{label}; {shown}")
+    plots_compare.plot_gains(data, out / "gains.png", label=label)
     keys = ("response_time_s", "fluctuation_m", "overshoot_m", "overshoot_waypoint_m")
-    plots.plot_paired(data["paired"], keys, [LABELS[k] for k in keys], out / "paired.png")
+    plots_compare.plot_paired(data["paired"], keys, [LABELS[k] for k in keys],
+                              out / "paired.png", label=label)
     extra, obs = observer_comparison(results)
     if obs is not None:
         data["observer"] = obs
@@ -168,67 +182,3 @@ def horizon_steps(steps, duration, case=1):
     if steps is not None:
         raise UsageError("--steps and --duration: give one")
     return scenario(case, duration_s=positive_number(duration, "--duration")).n_steps
-
-
-def main(argv=None):
-    """Command line (see the module docstring); exit code 2 with one line on bad input."""
-    interrupt_on_signals()   # Ctrl-C / kill -INT / kill: also when started in the background
-    ap = OneLineParser(prog="compare", description=__doc__.splitlines()[0])
-    ap.add_argument("--case", type=int, choices=(1, 2, 3), default=1)
-    ap.add_argument("--seeds", type=int, default=1)
-    ap.add_argument("--controllers", nargs="+", default=list(CONTROLLERS))
-    ap.add_argument("--core", action="store_true")
-    ap.add_argument("--raw-steps", action="store_true", dest="raw_steps",
-                    help="the paper's raw waypoint steps instead of the reference model")
-    ap.add_argument("--steps", type=int, help="core: simulate only this many steps")
-    ap.add_argument("--duration", help="core: simulate only this many seconds (the steps of "
-                                       "the case's dt)")
-    ap.add_argument("--observer", choices=("off", "on", "both"), default="off",
-                    help="core: the controllers on sensors and observer (on), on the true "
-                         "state (off) or both, paired")
-    ap.add_argument("--runs", nargs="*", default=[])
-    ap.add_argument("--out")
-    ap.add_argument("--check", action="store_true",
-                    help="only check the arguments (scripts/compare.sh before its runs)")
-    try:
-        args = ap.parse_args(argv)
-        args.steps = horizon_steps(args.steps, args.duration, args.case)
-    except UsageError as exc:
-        print(f"compare: {exc}", file=sys.stderr)
-        return 2
-    bad = [c for c in args.controllers if c not in CONTROLLERS]
-    problem = (f"--controllers '{bad[0]}': must be one of {', '.join(CONTROLLERS)}" if bad
-               else f"--seeds {args.seeds}: must be >= 1" if args.seeds < 1
-               else f"--steps {args.steps}: must be >= 1"
-               if args.steps is not None and args.steps < 1
-               else "--out DIR is required" if not (args.out or args.check) else None)
-    if problem:
-        print(f"compare: {problem}", file=sys.stderr)
-        return 2
-    if args.check:
-        return 0
-    if not (args.core or args.runs):
-        print("compare: give --runs DIR ... or --core", file=sys.stderr)
-        return 2
-    try:
-        if args.core:
-            results, traces = core_results(args.case, args.controllers,
-                                           list(range(args.seeds)), args.steps,
-                                           args.raw_steps, args.observer)
-        else:
-            results, traces = ros_results(args.runs, args.raw_steps)
-        print(write_outputs(results, traces, args.case, Path(args.out), args.raw_steps))
-    except (OSError, ValueError, KeyError) as exc:
-        if args.core and not isinstance(exc, OSError):
-            raise
-        print(f"compare: {' '.join(str(exc).split())}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"compare: interrupted; the tables in {args.out} are not (completely) written; "
-              "recorded runs are kept where they are", file=sys.stderr)
-        return 130
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

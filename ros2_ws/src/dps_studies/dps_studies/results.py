@@ -1,25 +1,21 @@
 """results: regenerate docs/results.md, every measured table and figure the README quotes.
 
-    python -m dps_studies.results --out docs/results.md [--seeds N] [--controllers ...]
-                                [--cases 1 2] [--steps N | --duration S] [--jobs J]
-                                [--command TEXT]
+``scripts/results.sh [--out DIR] ...`` (options: dps_studies.results_args) runs, for every
+case (1, 2) and reference mode (the reference model, and the paper's raw waypoint steps),
+the in-memory closed loop of every controller on identical seas (seeds 0 .. N-1;
+dps_studies.compare.core_results, which scores exactly as a recorded ROS lockstep run does)
+and writes:
 
-(scripts/results.sh is the one command; it bootstraps the machine and passes --command.)
-For every case (1, 2) and reference mode (the reference model, and the paper's raw waypoint
-steps) it runs the in-memory closed loop of every controller on identical seas (seeds
-0 .. N-1; dps_studies.compare.core_results, which scores exactly as a recorded ROS lockstep run
-does) and writes:
+- ``DIR/results.md``: provenance, definitions, which paper rankings reproduce, the response
+  times beside Tables 4 and 6, per case and mode the comparison table with its paired
+  statistics;
+- ``DIR/results/<case>_<mode>/``: table.md, table.json, overlay.png, gains.png, paired.png.
 
-- ``<out>``: provenance (date, machine, command, git commit, wall time), the definitions,
-  a summary of which paper rankings reproduce (paired 95 % t intervals excluding zero), the
-  response times of both reference modes beside Tables 4 and 6, and per case and mode the
-  comparison table with its paired statistics (dps_eval.metrics.comparison_table);
-- ``<out stem>/<case>_<mode>/``: table.md, table.json, overlay.png, gains.png, paired.png.
-
-``--cache DIR`` (scripts/results.sh uses runs/results_cache) keeps every finished job of a
-unchanged sources, so a long generation that is interrupted resumes where it stopped.
-
-Nothing in it is typed by hand: rerun the command to refresh it.
+The page's summary says which paper rankings reproduce: paired t tests, Holm-adjusted over
+every ranked pair of the page, the unadjusted verdict beside. The cache (runs/results_cache
+by default) keeps every finished job of unchanged sources, so an interrupted generation
+resumes. Nothing in it is typed by hand: rerun the command to refresh it. Manual:
+docs/comparing.md.
 """
 from __future__ import annotations
 
@@ -33,24 +29,26 @@ import time
 from pathlib import Path
 
 from dps_common.cli import (
-    OneLineParser,
     UsageError,
     command_line,
     interrupt_on_signals,
     repo_dir,
     worker_ignores_signals,
 )
-from dps_common.provenance import git_commit, machine
+from dps_common.provenance import git_commit, machine, versions
 from dps_control.controllers import CONTROLLERS
 from dps_eval.metrics import (
     LABELS,
     PAPER_TABLES,
     _fmt,  # the tables' number format
 )
+from dps_eval.paired import holm_verdicts
 from dps_loop.scenario import scenario
 
-from dps_studies.compare import core_results, horizon_steps, write_outputs
+from dps_studies.compare import comparison, core_results, horizon_steps, write_outputs
+from dps_studies.results_args import build_parser
 
+PAGE = "results.md"             # the page --out DIR gets (its tables in DIR/results/)
 MODES = ("model", "raw_steps")
 _MODE_TITLE = {"model": "reference model", "raw_steps": "raw waypoint steps (paper mode)"}
 _RANKED = ("response_time_s", "fluctuation_m", "overshoot_m", "overshoot_waypoint_m")
@@ -117,19 +115,43 @@ def _ranked_pair(row) -> str:
 
 
 def _verdict_summary(tables) -> list[str]:
-    """Markdown table: per case, mode and ranked metric, the verdicts of the paper's pairs."""
-    lines = ["| Case | Reference | Quantity | reproduce | not shown | reversed | pairs with the "
-             "paper's ranking reproduced |", "|---|---|---|---|---|---|---|"]
+    """Markdown table: per case, mode and ranked metric, the verdicts of the paper's pairs.
+
+    The counts are those after the Holm adjustment; "unadjusted" gives the reproduced
+    count of the intervals alone, and the pairs that reproduce only without the adjustment
+    are named after the others.
+    """
+    lines = ["| Case | Reference | Quantity | reproduce | not shown | reversed | reproduce "
+             "unadjusted | pairs with the paper's ranking reproduced |",
+             "|---|---|---|---|---|---|---|---|"]
     for (case, mode), data in tables.items():
         for key in _RANKED:
             rows = [r for r in data["paired"]["metrics"][key]
                     if "verdict" in r and not r["verdict"].startswith("paper:")]
             rep = [_ranked_pair(r) for r in rows if r["verdict"] == "reproduces"]
+            raw = [r for r in rows if r["verdict_unadjusted"] == "reproduces"]
+            only = [_ranked_pair(r) for r in raw if r["verdict"] != "reproduces"]
+            named = ", ".join(rep) or "-"
+            if only:
+                named += f"; unadjusted only: {', '.join(only)}"
             lines.append(
                 f"| {case} | {_MODE_TITLE[mode]} | {LABELS[key]} | {len(rep)} | "
                 f"{sum(r['verdict'].startswith('not shown') for r in rows)} | "
-                f"{sum(r['verdict'] == 'reversed' for r in rows)} | {', '.join(rep) or '-'} |")
+                f"{sum(r['verdict'] == 'reversed' for r in rows)} | {len(raw)} | {named} |")
     return lines
+
+
+def _adjustment_note(tables) -> list[str]:
+    """One line: reproduced rankings with and without the adjustment, over the whole page."""
+    rows = [r for data in tables.values() for key in _RANKED
+            for r in data["paired"]["metrics"][key] if r.get("p_holm") is not None]
+    count = {v: (sum(r["verdict"] == v for r in rows),
+                 sum(r["verdict_unadjusted"] == v for r in rows))
+             for v in ("reproduces", "reversed")}
+    return [f"Over the {len(rows)} ranked pairs of the page: {count['reproduces'][0]} "
+            f"reproduce after the adjustment ({count['reproduces'][1]} without it), "
+            f"{count['reversed'][0]} are reversed after it ({count['reversed'][1]} "
+            "without it)."]
 
 
 def _response_table(tables, cases, controllers) -> list[str]:
@@ -173,10 +195,19 @@ W_k = [t_k, t_k+1): y0 = eta(t_k), yss = mean of eta over the last 60 s of W_k.
   and mrad/(MN m). Lower is better: less error per unit of disturbance.
 - **Per run** a quantity is the run's mean over its step-axis pairs (yaw: its RMS; gains:
   its gain). **Paired statistics**: for two controllers a, b the per-seed differences a - b
-  on the same seas, their mean and a two-sided 95 % Student-t interval (df = seeds - 1). A
-  ranking of the paper *reproduces* only where the interval excludes zero with the paper's
-  sign; *not shown* where it contains zero; *reversed* where it excludes zero with the
-  opposite sign. The paper does not define its overshoot; both variants are held against it.
+  on the same seas, their mean, a two-sided 95 % Student-t interval (df = seeds - 1) and
+  the two-sided p-value of the paired t test (`scipy.stats.ttest_1samp` on the
+  differences; `dps_eval.stats.paired_t`). **Verdicts, adjusted for the number of
+  rankings tested**: the family is every ranked pair of this page (each pair of controllers
+  the paper ranks, in each of the four ranked quantities, both cases and both reference
+  modes; its size m is given with each table); the p-values are adjusted by the
+  Holm-Bonferroni step-down method (family-wise error rate 5 %, valid under any dependence
+  between the tests). A ranking of the paper *reproduces* only where the adjusted p-value is
+  below 0.05 and the difference has the paper's sign; *reversed* where it is below 0.05
+  with the opposite sign; *not shown* otherwise. The unadjusted interval stands beside each
+  verdict, and where it alone would decide otherwise (it excludes zero) its verdict is given
+  in brackets, "not shown (unadjusted: reproduces)". The paper does not define its
+  overshoot; both variants are held against it.
 - The paper's absolute fluctuation depends on its wave model (spec section 6): expect its
   ranking, not its values, to reproduce.
 """
@@ -187,9 +218,15 @@ def write_results(out: Path, runs, walls, *, cases, controllers, seeds, steps, c
     """Write the per-job directories and the results page; return the page's text."""
     fig_root = out.parent / out.stem
     tables, sections = {}, []
+    data = {key: comparison(results, key[0], raw_steps=(key[1] == "raw_steps"))
+            for key, (results, _) in runs.items()}
+    family = (f"every ranked pair of {out.name}: cases {', '.join(map(str, cases))}, both "
+              "reference modes, the four ranked quantities")
+    m = holm_verdicts([d["paired"] for d in data.values()], family)
     for (case, mode), (results, traces) in runs.items():
         job_dir = fig_root / f"case{case}_{mode}"
-        markdown = write_outputs(results, traces, case, job_dir, raw_steps=(mode == "raw_steps"))
+        markdown = write_outputs(results, traces, case, job_dir, raw_steps=(mode == "raw_steps"),
+                                 data=data[(case, mode)])
         tables[(case, mode)] = json.loads((job_dir / "table.json").read_text())
         rel = os.path.relpath(job_dir, out.parent)
         wall = sum(w for (c, m, _), w in walls.items() if (c, m) == (case, mode))
@@ -210,6 +247,7 @@ def write_results(out: Path, runs, walls, *, cases, controllers, seeds, steps, c
         f"- Machine: {machine_line}",
         f"- Command: `{command}`",
         f"- Git commit: {commit}",
+        f"- Versions: {', '.join(f'{k} {v}' for k, v in versions().items())}",
         f"- Wall time: {wall_s:.0f} s for this command; each section gives the simulation "
         f"wall time of its jobs (a job reused from the cache keeps the time it took)",
         f"- Runs: in-memory closed loop (`dps_loop.core.run_core`, bit-identical to a "
@@ -219,8 +257,12 @@ def write_results(out: Path, runs, walls, *, cases, controllers, seeds, steps, c
         DEFINITIONS,
         "## Which of the paper's rankings reproduce", "",
         "Pairs of the controllers the paper ranks (RAFC, AFC, MCF, fuzzy; 6 pairs per "
-        "quantity, fewer where the paper has no value), by the paired 95 % intervals below.",
+        "quantity, fewer where the paper has no value), by the paired t tests below, "
+        f"Holm-adjusted over the m = {m} ranked pairs of this page; \"reproduce "
+        "unadjusted\" counts the pairs whose 95 % interval alone excludes zero with the "
+        "paper's sign.",
         "", *_verdict_summary(tables), "",
+        *_adjustment_note(tables), "",
         "## Response time with and without the reference model (Tables 4 and 6)", "",
         "Mean +- std over seeds of each run's mean response time (s). The paper stepped raw "
         "waypoints; the suite's default reference model limits the speed to 0.5 m/s.", "",
@@ -233,46 +275,52 @@ def write_results(out: Path, runs, walls, *, cases, controllers, seeds, steps, c
     return text
 
 
+def _options(argv):
+    """Parse and check the command line; the namespace (UsageError: one line)."""
+    args = build_parser().parse_args(argv)
+    args.steps = horizon_steps(args.steps, args.duration)
+    args.controllers = " ".join(args.controllers or CONTROLLERS).split()
+    cases = " ".join(args.cases or ["1 2"]).split()
+    bad = [c for c in args.controllers if c not in CONTROLLERS]
+    if bad:
+        raise UsageError(f"--controllers {' '.join(bad)}: unknown "
+                         f"(expected {', '.join(CONTROLLERS)})")
+    if not args.controllers:
+        raise UsageError("--controllers '': give at least one controller")
+    if not cases or any(c not in ("1", "2") for c in cases):
+        raise UsageError(f"--cases {' '.join(cases) or repr('')}: each must be 1 or 2")
+    args.cases = [int(c) for c in cases]
+    if args.seeds < 2:
+        raise UsageError(f"--seeds {args.seeds}: need at least 2 for paired intervals")
+    if args.steps is not None and args.steps < 1:
+        raise UsageError(f"--steps {args.steps}: must be >= 1")
+    if args.jobs < 1:
+        raise UsageError(f"--jobs {args.jobs}: must be >= 1")
+    if args.no_cache and args.cache:
+        raise UsageError("--cache and --no-cache: give one")
+    out = Path(args.out) if args.out else repo_dir() / "docs"
+    if out.suffix == ".md" or out.is_file():
+        raise UsageError(f"--out '{args.out}': a directory is expected (it gets {PAGE} and "
+                         f"{Path(PAGE).stem}/)")
+    args.page = out.resolve() / PAGE
+    args.cache = None if args.no_cache else (args.cache or
+                                             str(repo_dir() / "runs" / "results_cache"))
+    return args
+
+
 def main(argv=None):
     """Command line (see the module docstring); exit code 2 with one line on bad input."""
     interrupt_on_signals()   # Ctrl-C / kill -INT / kill: also when started in the background
-    ap = OneLineParser(prog="results", description=__doc__.splitlines()[0])
-    ap.add_argument("--out", required=True, help="the results page, e.g. docs/results.md")
-    ap.add_argument("--seeds", type=int, default=10)
-    ap.add_argument("--controllers", nargs="+", default=list(CONTROLLERS))
-    ap.add_argument("--cases", nargs="+", type=int, default=[1, 2])
-    ap.add_argument("--steps", type=int, help="simulate only this many steps per run")
-    ap.add_argument("--duration", help="simulate only this many seconds per run (the steps "
-                                       "of the cases' dt)")
-    ap.add_argument("--jobs", type=int, default=1, help="worker processes")
-    ap.add_argument("--command", help="the command line to record (default: this one)")
-    ap.add_argument("--cache", help="directory of finished jobs to reuse (same sources)")
+    argv = sys.argv[1:] if argv is None else list(argv)
     try:
-        args = ap.parse_args(argv)
-        args.steps = horizon_steps(args.steps, args.duration)
+        args = _options(argv)
     except UsageError as exc:
         print(f"results: {exc}", file=sys.stderr)
         return 2
-    bad = [c for c in args.controllers if c not in CONTROLLERS]
-    problems = []
-    if bad:
-        problems.append(f"--controllers {' '.join(bad)}: unknown "
-                        f"(expected {', '.join(CONTROLLERS)})")
-    if args.seeds < 2:
-        problems.append(f"--seeds {args.seeds}: need at least 2 for paired intervals")
-    if any(c not in (1, 2) for c in args.cases):
-        problems.append(f"--cases {args.cases}: each must be 1 or 2")
-    if args.steps is not None and args.steps < 1:
-        problems.append(f"--steps {args.steps}: must be >= 1")
-    if args.jobs < 1:
-        problems.append(f"--jobs {args.jobs}: must be >= 1")
-    if problems:
-        print(f"results: {problems[0]}", file=sys.stderr)
-        return 2
-    out = Path(args.out).resolve()
+    out = args.page
     commit, code = git_commit(repo_dir())
     started = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M")
-    command = args.command or command_line("python -m dps_studies.results", argv)
+    command = command_line("scripts/results.sh", argv)
     seeds = list(range(args.seeds))
     t0 = time.perf_counter()
     try:
@@ -280,7 +328,7 @@ def main(argv=None):
                               args.cache, code)
     except KeyboardInterrupt:
         kept = (f"the finished simulations are kept in {args.cache} (the same command "
-                "resumes)" if args.cache and code else "nothing kept (no --cache, or "
+                "resumes)" if args.cache and code else "nothing kept (no cache, or "
                 "uncommitted sources)")
         print(f"results: interrupted; {out} not written, {kept}", file=sys.stderr)
         return 130

@@ -1,43 +1,21 @@
 """run_case: one case study through ROS 2, recorded, scored and plotted (scripts/run_case.sh).
 
-    run_case [--case 1|2|3] [--controller rafc|afc|fuzzy|mcf|pid|external] [--seed N]
-             [--out DIR]
-             [--realtime [FACTOR]] [--duration S] [--params FILE] [--raw-steps] [--composed]
-             [--uncertainty U] [--observer] [--thrusters [FILE]] [--faults SPECS]
-             [--fail-at S] [--lean]
+    run_case [OPTIONS]        (the options: dps_tools.run_case_args)
 
 Starts recorder_node, the controller, waypoint_node and plant_node as separate processes
-(no ros2 launch), each logging to DIR/logs/<name>.log. Readiness comes from the ROS graph:
-the run is under way once every node is in the graph (plant_node itself starts stepping
-once the others' readers have matched its `state`). With ``--composed`` the same nodes run
-as separate ROS nodes in one process and one executor (``composed``, ROS 2 composition; log
-DIR/logs/composed.log): same parameters, same trajectories bit for bit, same bag. Progress
-(simulated time, percent, ETA) comes from a best-effort /clock subscription sampled a few
-times a second. When the plant ends, the others are stopped, and the bag is scored
-(metrics.json, metrics.md, figures).
-
-``--controller external``: every node but the controller; the run waits (up to
-EXTERNAL_TIMEOUT_S) until a node of yours publishes ``tau`` (dps_msgs/ControlForce, answering
-each ``state`` by its step: README, "Bring your own controller or plant"), and is scored and
-compared like the others under the name "external" (examples/user_pd_controller.py is one).
-
-A node that exits early is reported as ``controller exited (signal 9) at t = 412.3 s``
-(with its own one-line error when it printed one; composed: ``composed exited (code 1) at
-t = ...: rafc_node: <reason>``, a node that failed ends the composed process, which first
-stops the others so the recorder closes its bag); the others are stopped, the partial run
-is still scored (``"partial": true``) and the exit code is 1.
-
-Case 3 (single-failure station keeping, dps_loop.scenario.case3_scenario) adds
-thrust_allocator between the controller and plant_node (actuation:=thrusters for both),
-holds (0 m, 0 m, 20 deg) and fails the worst single thruster (dps_studies.capability) at
-``--fail-at`` s (default 1800 s) of 3600 s; ``--thrusters FILE`` replaces the Northern
-Clipper layout, ``--thrusters`` on case 1 or 2 puts the thrusters in their loop too.
-``--faults`` gives the run's faults (plant_node takes the thruster faults, sensor_node the
-sensor dropouts; on case 3 instead of its failure), so every campaign row has a command
-(dps_studies.campaign_report.reproduce_command). ``--lean`` leaves out the mirrors odom and
-tau_wrench (plant_node odom_every:=0, the controller wrench_every:=0, not recorded): two
-messages fewer per step, the same trajectories and metrics. Ctrl-C stops every node, keeps
-a complete bag, scores it as partial and exits 130. Bad arguments: one line, exit 2.
+(no ros2 launch; ``--composed``: one ``composed`` process holding them all), plus the
+stages the options ask for (sensor_node and observer_node with ``--observer``,
+thrust_allocator with ``--thrusters`` and on case 3, foxglove_node with ``--live``:
+dps_tools.live; with ``--redundant`` and on case 4 two controllers of the law and the
+command_selector: dps_tools.pair, a member whose process ends is restarted and rejoins),
+each logging to DIR/logs/. Readiness comes from the ROS graph, progress from a best-effort
+/clock subscription; when the plant ends the others are stopped and the bag is scored
+(metrics.json, metrics.md, figures; case 4 also ``changeover``). ``--controller external``
+waits for a node of yours to publish ``tau``. A node that exits early is named with its
+exit status and the simulated time (exit 1), Ctrl-C keeps a complete bag (exit 130);
+either way the partial run is scored. Bad arguments: one line, exit 2. Every option, and
+what a run directory holds: docs/running.md; the live view: docs/live.md; the pair:
+docs/redundancy.md.
 """
 import math
 import os
@@ -48,9 +26,12 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+from dps_bag.metadata import complete_mcap_files
+from dps_bag.reindex import reindex
+from dps_bag.salvage import describe
 from dps_common import faults as faultlib
 from dps_common import stamps
-from dps_common.cli import OneLineParser, UsageError, positive_number, repo_dir
+from dps_common.cli import UsageError, command_line, positive_number, repo_dir
 from dps_common.faults import after_end, format_fault
 from dps_common.sensing import SENSORS
 from dps_common.thrusters import load_layout
@@ -59,11 +40,15 @@ from dps_control.controllers import CONTROLLERS
 from dps_control.paths import case_duration
 from dps_eval import score
 from dps_loop.scenario import scenario
+from dps_tools.pair import PairWatch, pair_commands, selector_command
+
+from dps_tools import live, run_record
+from dps_tools.run_case_args import EXTERNAL, build_parser
+from dps_tools.run_check import check_run
 
 NAME = "run_case"
 POLL_S = 0.2          # supervisor loop period (wall time)
 READY_TIMEOUT_S = 120.0
-EXTERNAL = "external"         # --controller: the user's own node, started by the user
 EXTERNAL_TIMEOUT_S = 600.0    # how long the run waits for it to publish tau (wall time)
 TAU_TOPIC = "/tau"
 STOP_GRACE_S = 15.0   # after SIGINT, before SIGKILL
@@ -72,41 +57,14 @@ END_GRACE_S = 60.0    # a node ended cleanly: how long the plant may take to end
 
 def parse_args(argv):
     """Command line -> namespace; UsageError (one line) on bad input."""
-    ap = OneLineParser(prog=NAME, description=__doc__.splitlines()[0])
-    ap.add_argument("--case", default="1")
-    ap.add_argument("--controller", default="rafc")
-    ap.add_argument("--seed", default="0")
-    ap.add_argument("--out")
-    ap.add_argument("--realtime", nargs="?", const="1.0", default=None, metavar="FACTOR")
-    ap.add_argument("--duration")
-    ap.add_argument("--params")
-    ap.add_argument("--raw-steps", action="store_true",
-                    help="the paper's mode: raw waypoint steps, no reference filter")
-    ap.add_argument("--composed", action="store_true",
-                    help="every node in one process and one executor")
-    ap.add_argument("--fail-at", help="case 3: time of the thruster failure (s)")
-    ap.add_argument("--thrusters", nargs="?", const="", metavar="FILE",
-                    help="thrusters and thrust allocation in the loop (case 3 always has "
-                         "them); FILE: another thruster layout YAML")
-    ap.add_argument("--faults", metavar="SPECS",
-                    help="the run's faults, ';'-separated dps_common.faults strings, e.g. "
-                         "'time_s=600 thruster=4 mode=zero; time_s=900 until_s=960 "
-                         "sensor=gnss mode=dropout' ('' = none); case 3: instead of its "
-                         "worst-thruster failure")
-    ap.add_argument("--uncertainty", help="model uncertainty u (default: the case's)")
-    ap.add_argument("--observer", action="store_true",
-                    help="sensors (sensor_node) and observer (observer_node) in the loop: "
-                         "the controller runs on state_estimate")
-    ap.add_argument("--lean", action="store_true",
-                    help="without the standard-message mirrors odom and tau_wrench (neither "
-                         "published nor recorded): fewer messages per step, the same "
-                         "trajectories and metrics")
-    args = ap.parse_args(argv)
-    if args.case not in ("1", "2", "3"):
-        raise UsageError(f"--case '{args.case}': must be 1, 2 or 3")
+    args = build_parser().parse_args(argv)
+    live.check(args)
+    if args.case not in ("1", "2", "3", "4"):
+        raise UsageError(f"--case '{args.case}': must be 1, 2, 3 or 4")
     args.case = int(args.case)
-    if args.case != 3 and args.fail_at is not None:
-        raise UsageError("--fail-at is an option of --case 3")
+    args.redundant = args.redundant or args.case == 4
+    if args.case not in (3, 4) and args.fail_at is not None:
+        raise UsageError("--fail-at is an option of --case 3 and 4")
     if args.fail_at is not None and args.faults is not None:
         raise UsageError("--fail-at and --faults: give one (--faults replaces case 3's "
                          "failure)")
@@ -118,7 +76,7 @@ def parse_args(argv):
                              f">= 0") from None
         if not (math.isfinite(args.fail_at) and args.fail_at >= 0):
             raise UsageError(f"--fail-at '{args.fail_at:g}': must be a number of seconds >= 0")
-    args.actuation = "thrusters" if args.case == 3 or args.thrusters is not None else \
+    args.actuation = "thrusters" if args.case in (3, 4) or args.thrusters is not None else \
         "generalized"
     if args.thrusters:
         if not Path(args.thrusters).is_file():
@@ -134,6 +92,9 @@ def parse_args(argv):
     if args.controller == EXTERNAL and args.composed:
         raise UsageError("--composed with --controller external: your controller is a process "
                          "of its own, so the run's nodes are too (leave out --composed)")
+    if args.controller == EXTERNAL and args.redundant:
+        raise UsageError("--redundant with --controller external: the pair is two controllers "
+                         "of the suite's laws (leave out --redundant)")
     if not args.seed.isdigit():
         raise UsageError(f"--seed '{args.seed}': must be a non-negative integer")
     args.seed = int(args.seed)
@@ -188,10 +149,13 @@ def _faults(args):
         if f.sensor is not None and not args.observer:
             raise UsageError(f"--faults '{faultlib.format_fault(f)}': a sensor fault needs "
                              f"the sensors in the loop (--observer)")
+        if f.controller is not None and not args.redundant:
+            raise UsageError(f"--faults '{faultlib.format_fault(f)}': a controller fault "
+                             f"needs the redundant pair (--redundant or --case 4)")
     try:
         if args.actuation == "thrusters":
             faultlib.check_targets(faults, thrusters=load_layout(args.thrusters or "").m)
-        faultlib.check_targets(faults, sensors=SENSORS)
+        faultlib.check_targets(faults, sensors=SENSORS, controllers=faultlib.PAIR)
     except ValueError as exc:
         raise UsageError(f"--faults: {' '.join(str(exc).split())}") from None
     return faults
@@ -206,8 +170,9 @@ def executable(package, name):
 def thruster_setup(args):
     """Thrusters in the loop: (scenario, plant_node parameters, layout parameters) for args.
 
-    Case 3 fails its worst thruster at ``--fail-at`` (default 1800 s) unless ``--faults``
-    gives the faults; cases 1 and 2 (``--thrusters``) run with ``--faults`` or none.
+    Case 3 fails its worst thruster, case 4 crashes controller a, at ``--fail-at`` (default
+    1800 s) unless ``--faults`` gives the faults; cases 1 and 2 (``--thrusters``) run with
+    ``--faults`` or none.
     """
     changes = {"thrusters_file": args.thrusters or "", "actuation": "thrusters"}
     if args.faults is not None:
@@ -288,6 +253,8 @@ def node_commands(args, out):
         tags.append("actuation=thrusters")
     if faults:
         tags.append("faults=" + "; ".join(map(format_fault, faults)))
+    if args.redundant:
+        tags.append("redundant=true")
     recorded = []
     if args.lean:
         lean = lean_arguments()
@@ -295,6 +262,9 @@ def node_commands(args, out):
         plant_extra += lean["plant"]
         ctrl_extra += lean["controller"]
         recorded = lean["recorder"]
+    # the plant starts once `state` has these readers: recorder, waypoint, controller (or
+    # the sensors, the controller reading state_estimate), or both members and the selector
+    subscribers = 5 if args.redundant and not args.observer else 3
     nodes = [
         ("recorder", "recorder_node",
          [executable("dps_tools", "recorder_node"), *ros, "-p", f"output:={out / 'bag'}",
@@ -310,15 +280,18 @@ def node_commands(args, out):
          [executable("dps_sim", "plant_node"), *ros, "-p", f"mode:={mode}",
           "-p", f"rate:={args.rate or 1.0}", "-p", f"seed:={args.seed}",
           "-p", f"duration_s:={args.duration}", "-p", f"uncertainty:={uncertainty}",
-          "-p", "wait_for_subscribers:=3", *plant_extra]),
+          "-p", f"wait_for_subscribers:={subscribers}", *plant_extra]),
     ]
     if args.controller == EXTERNAL:           # the user starts it
         nodes = [n for n in nodes if n[0] != "controller"]
+    if args.redundant:                         # the pair and its selector instead
+        nodes = (nodes[:1] + pair_commands(nodes[1][2], ctrl, args, faults, out)
+                 + [selector_command(executable, ros, args, args.lean)] + nodes[2:])
     commands = nodes[:-1] + alloc + nodes[-1:]
     if args.observer:
         commands = observer_commands(commands, args, ros, executable,
                                      _fault_parameter(faults, "sensor"))
-    return commands
+    return live.with_viewer(commands, args, ros, executable)
 
 
 def process_commands(args, out):
@@ -363,6 +336,9 @@ class Supervisor:
         self.held = None         # external controller: the plant, started once it is in
         self.sim_t = 0.0
         self.ros = None
+        self.commands = {}       # label -> command (a restarted pair member's changes)
+        self.pair = PairWatch(self, lambda text: print(f"{NAME}: {text}", flush=True)) \
+            if args.redundant and not args.composed else None
 
     # -- processes
     def start_all(self, hold_plant=False):
@@ -372,11 +348,13 @@ class Supervisor:
         for label, node_names, cmd in commands[:-1] if hold_plant else commands:
             self._start(label, node_names, cmd)
 
-    def _start(self, label, node_names, cmd):
+    def _start(self, label, node_names, cmd, append=False):
         log = self.out / "logs" / f"{label}.log"
-        with open(log, "wb") as handle:
+        self.commands[label] = cmd
+        with open(log, "ab" if append else "wb") as handle:
             proc = subprocess.Popen(cmd, stdout=handle, stderr=subprocess.STDOUT,
-                                    stdin=subprocess.DEVNULL)
+                                    stdin=subprocess.DEVNULL,
+                                    env=run_record.node_environment(self.out))
         self.procs.append((label, node_names, proc, log))
 
     def recorder_takes_tau(self):
@@ -473,15 +451,22 @@ class Supervisor:
 
     def missing_nodes(self):
         """Node names of the run not (yet) in the ROS graph (and, external: 'your controller')."""
-        present = {name for name, ns in self.ros.get_node_names_and_namespaces()}
+        graph = self.ros.get_node_names_and_namespaces()
+        present = {name for name, _ in graph} | {f"{ns.rstrip('/')}/{name}"
+                                                 for name, ns in graph}
         missing = [n for _, names, _, _ in self.procs for n in names if n not in present]
         if self.args.controller == EXTERNAL and self.ros.count_publishers(TAU_TOPIC) == 0:
             missing.append(f"your controller (a node publishing {TAU_TOPIC[1:]})")
         return missing
 
     def dead(self):
-        """(label, node names, exit code, log) of the first process that has exited, or None."""
+        """(label, node names, exit code, log) of the first process that has exited, or None.
+
+        A pair member the PairWatch gave up on (with the other one running) is not counted.
+        """
         for label, node_names, proc, log in self.procs:
+            if self.pair is not None and label in self.pair.out:
+                continue
             if proc.poll() is not None:
                 return label, node_names, proc.returncode, log
         return None
@@ -526,6 +511,10 @@ class Supervisor:
             if plant.poll() is not None:
                 return None if plant.returncode == 0 else (label, names, plant.returncode,
                                                            log)
+            if self.pair is not None:
+                lost = self.pair.check()
+                if lost is not None:
+                    return lost
             gone = self.dead()
             if gone is not None and gone[2] == 0:
                 # a node that ended cleanly: the run's end can reach it before the plant's
@@ -549,30 +538,59 @@ class Supervisor:
         return None
 
 
-def _score(args, out, wall, partial):
-    """Score the bag into out/ (metrics.json, metrics.md, figures); print the table."""
+def salvage_bag(bag):
+    """Salvage the cut .mcap files of a bag and rebuild its metadata.yaml (dps_bag.reindex)."""
+    if not bag.is_dir() or not complete_mcap_files(bag)[1]:
+        return
     try:
-        _, table = score.score_bag(out / "bag", out, args.case, args.controller, args.seed,
-                                   wall_time_s=round(wall, 3), partial=partial,
-                                   thrusters_file=args.thrusters)
+        _, _, reports = reindex(bag)
+    except (ValueError, OSError) as exc:
+        print(f"{NAME}: cannot salvage the bag: {' '.join(str(exc).split())}",
+              file=sys.stderr, flush=True)
+        return
+    for report in reports:
+        print(f"{NAME}: {describe(report)}", file=sys.stderr, flush=True)
+
+
+def _score(args, out, wall, partial):
+    """Score the bag into out/ (metrics.json, metrics.md, figures); print the table.
+
+    A run too short for any waypoint step to be scored prints why instead (one line).
+    """
+    try:
+        metrics, table = score.score_bag(out / "bag", out, args.case, args.controller,
+                                         args.seed, wall_time_s=round(wall, 3),
+                                         partial=partial, thrusters_file=args.thrusters)
     except (ValueError, OSError) as exc:
         print(f"{NAME}: cannot score the run: {' '.join(str(exc).split())}", file=sys.stderr)
         return False
-    print(table, flush=True)
+    print(f"{NAME}: {table}" if metrics["unscored"] else table, flush=True)
     return True
 
 
-def run(args):
-    """Run one case; the exit code (0, 1, 130)."""
-    mode = f"realtime x{args.rate:g}" if args.rate else "lockstep"
+def _run_dir(args, command):
+    """Check the run's parameters, create its directory and run.yaml; return the directory.
+
+    Everything is checked before anything is created: a refused run leaves nothing behind.
+    """
     name = f"case{args.case}_{args.controller}_seed{args.seed}"
-    repo = repo_dir()
     stamp = time.strftime("%Y%m%d-%H%M%S")
-    out = Path(args.out) if args.out else repo / "runs" / f"{name}_{stamp}"
+    out = Path(args.out) if args.out else repo_dir() / "runs" / f"{name}_{stamp}"
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise UsageError(f"--out '{out}' exists and is not empty; choose another directory")
+    notes = check_run(node_commands(args, out.resolve()), args.params)
     (out / "logs").mkdir(parents=True, exist_ok=True)
     out = out.resolve()
+    run_record.start(out, command)
+    for note in notes:
+        print(f"{NAME}: {note}", flush=True)
+    return out
+
+
+def run(args, command="scripts/run_case.sh"):
+    """Run one case; the exit code (0, 1, 130). ``command``: the one run.yaml records."""
+    mode = f"realtime x{args.rate:g}" if args.rate else "lockstep"
+    out = _run_dir(args, command)
     print(f"{NAME}: case {args.case}, controller {args.controller}, seed {args.seed}, {mode}"
           f"{', raw waypoint steps' if args.raw_steps else ''}"
           f"{', composed (one process)' if args.composed else ''}"
@@ -590,6 +608,8 @@ def run(args):
               f"ROS_DOMAIN_ID={domain}; . scripts/env.sh; python "
               f"examples/user_pd_controller.py{remap}", flush=True)
 
+    if args.live:
+        print(f"{NAME}: {live.banner(args)}", flush=True)
     sup = Supervisor(args, out)
 
     def on_signal(signum, frame):
@@ -623,12 +643,17 @@ def run(args):
         sup.close_ros()
         sup.stop_all(wait_first=5.0 if sup.interrupted else 0.0)
     wall = time.monotonic() - t0
+    outcome = ("interrupted" if sup.interrupted and failure is None else
+               f"failed: {failure}" if failure is not None else "finished")
+    run_record.finish(out, [name for _, name, _ in node_commands(args, out)], outcome)
     if failure is None and not sup.interrupted:
         print(f"{NAME}: simulation done in {wall:.3f} s wall; scoring", flush=True)
         ok = _score(args, out, wall, partial=False)
         print(f"{NAME}: results in {out}", flush=True)
         return 0 if ok else 1
-    # a failed or interrupted run: keep and score what was recorded
+    # a failed or interrupted run: keep and score what was recorded (a recorder that was
+    # killed left a cut split: salvage its complete chunks first)
+    salvage_bag(out / "bag")
     if (out / "bag" / "metadata.yaml").is_file():
         _score(args, out, wall, partial=True)
         print(f"{NAME}: partial run kept in {out}", file=sys.stderr, flush=True)
@@ -641,8 +666,9 @@ def run(args):
 def main(argv=None):
     """Entry point (scripts/run_case.sh)."""
     try:
-        args = parse_args(sys.argv[1:] if argv is None else argv)
-        return run(args)
+        argv = sys.argv[1:] if argv is None else list(argv)
+        args = parse_args(argv)
+        return run(args, command_line("scripts/run_case.sh", argv))
     except UsageError as exc:
         print(f"run_case.sh: {exc}", file=sys.stderr)
         return 2
