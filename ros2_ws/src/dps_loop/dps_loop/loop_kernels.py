@@ -56,8 +56,8 @@ def _observe(k, b, z, zrow, SP, bias, gnss_ok, gyro_ok, ox, oP, Fc, Minv, Qh, OV
 
 
 @njit
-def _thrusters(k, b, law, P, theta, nblk, integ, pend, cout, TL, FT, rpm, alpha, flags, AD,
-               stepf, POLY, NPOLY, AS, dt, ts, res, ncmd, acmd, f, tau4, row, off):
+def _thrusters(k, b, law, P, theta, nblk, integ, pend, feedback, cout, TL, FT, rpm, alpha,
+               flags, AD, stepf, POLY, NPOLY, AS, dt, ts, res, ncmd, acmd, f, tau4, row, off):
     """Allocation, the applied force to the law, the thrusters' step; tau4 gets the forces.
 
     flags (4, m) bool scratch: zero, stuck, available, held.
@@ -82,7 +82,8 @@ def _thrusters(k, b, law, P, theta, nblk, integ, pend, cout, TL, FT, rpm, alpha,
         row[off + 5 * m + j], row[off + 6 * m + j] = ncmd[j], acmd[j]
     for i in range(3):
         row[off + 7 * m + i], row[off + 7 * m + 3 + i] = res[i], res[3 + i]
-    adapt(law, P[b], theta[b], nblk[b], integ[b], pend[b], res[0:3], True, cout)
+    if feedback:     # the deferred update with the force really applied (else done)
+        adapt(law, P[b], theta[b], nblk[b], integ[b], pend[b], res[0:3], True, cout)
     thruster_step(rpm[b], alpha[b], ncmd, acmd, held, TL, dt, f)
     for i in range(3):
         tau4[0, i], tau4[1, i], tau4[2, i], tau4[3, i] = f[0, i], f[1, i], f[1, i], f[2, i]
@@ -124,9 +125,9 @@ def run_steps(k0, k1, X, Mi, D, W, E, EI, group, ework, tau_lo, tau_hi, law, P, 
             for j in range(15):
                 row[R_STATUS + j] = cout[9 + j]
             if thrusters:
-                _thrusters(k, b, law, P, theta, nblk, integ, pend, cout, TL, FT, rpm, alpha,
-                           flags, AD, stepf, POLY, NPOLY, AS, dt, ts, res, ncmd, acmd, f, tau4,
-                           row, offsets[1])
+                _thrusters(k, b, law, P, theta, nblk, integ, pend, feedback, cout, TL, FT, rpm,
+                           alpha, flags, AD, stepf, POLY, NPOLY, AS, dt, ts, res, ncmd, acmd, f,
+                           tau4, row, offsets[1])
                 for j in range(3):
                     last_tau[b, j] = (tau4[0, j] + 4.0 * tau4[1, j] + tau4[3, j]) / 6.0
                     row[offsets[1] + 7 * m + 6 + j] = last_tau[b, j]
