@@ -1,13 +1,14 @@
 """Benchmark of the in-memory closed loop (dps_loop.core.run_core) against its goals.
 
 Measures, in one run, case 1 with full seas: microseconds per step of the whole closed loop
-(plant with environment, reference generator, controller, bookkeeping) for one vessel and
-per vessel-step for a batch, for RAFC and PID; and, as the breakdown of that cost, the plant
-step alone with and without the environment, the environment's wave sines alone (4 RK4
-stages x one np.sin of its 6 x n_components argument block) and the controller update
-alone. The goals of
-the fast-lockstep issue are printed beside the figures (one vessel <= 100 us/step, batch 64
-<= 20 us per vessel-step). Each figure is the fastest of ``--repeat`` runs; wall and process
+(compiled: dps_loop.loop_kernels) for one vessel and per vessel-step for a batch, for RAFC
+and PID; the same loop stepped object by object (``engine="steps"``, as the ROS nodes step
+it); case 3 with thrusters, allocation and the wave-filtering observer; a full case 1
+(87,000 steps) once; and, as the floor of what remains, the plant step alone (with and
+without the environment) and the controller update alone, each called from Python once per
+step. The goals of the compiled-engine issue are printed beside the figures (paper loop
+<= 10 us/step for one vessel, <= 2 us per vessel-step in a batch of 64, thrusters +
+observer <= 30 us/step). Each figure is the fastest of ``--repeat`` runs; wall and process
 CPU time both reported. Prints a table and one line ``BENCH_JSON {...}``.
 
 usage: python bench/bench_core.py [--steps N] [--batch B] [--repeat R]
@@ -27,8 +28,9 @@ from dps_loop.scenario import scenario
 from dps_sim.environment import EnvironmentConfig
 from dps_sim.plant import Plant, PlantConfig
 
-GOAL_SINGLE_US = 100.0
-GOAL_BATCH_US = 20.0
+GOAL_SINGLE_US = 10.0      # paper loop, one vessel (us/step)
+GOAL_BATCH_US = 2.0        # paper loop, batch of 64 (us per vessel-step)
+GOAL_OBSERVER_US = 30.0    # case 3 with thrusters and the observer (us/step)
 
 
 def best_of(fn, repeat):
@@ -42,13 +44,19 @@ def best_of(fn, repeat):
     return best_w, best_c
 
 
-def loop_us(controller, batch, n, repeat):
-    """Time case 1's closed loop: (wall, cpu) us per vessel-step, n steps of `batch` vessels."""
-    sc = scenario(1)
+def loop_us(controller, batch, n, repeat, sc=None, engine="auto"):
+    """Time a closed loop (default case 1): (wall, cpu) us per vessel-step, n steps x batch."""
+    sc = scenario(1) if sc is None else sc
     seeds = list(range(batch))
-    run_core(sc, controller, seeds, n_steps=20)                      # warm-up
-    w, c = best_of(lambda: run_core(sc, controller, seeds, n_steps=n), repeat)
+    run_core(sc, controller, seeds, n_steps=20, engine=engine)        # warm-up
+    w, c = best_of(lambda: run_core(sc, controller, seeds, n_steps=n, engine=engine), repeat)
     return 1e6 * w / n / batch, 1e6 * c / n / batch
+
+
+def full_case1_s():
+    """Wall and CPU seconds of one whole case 1 with RAFC (87,000 steps), compiled."""
+    sc = scenario(1)
+    return best_of(lambda: run_core(sc, "rafc", [0]), 1)
 
 
 def plant_us(n, repeat, environment=True):
@@ -57,24 +65,6 @@ def plant_us(n, repeat, environment=True):
     plant = Plant(PlantConfig(environment=env), seeds=[1])
     plant.step(TAU)
     w, c = timed(lambda: plant.step(TAU), n, blocks=max(repeat, 1))
-    return 1e6 * w / n, 1e6 * c / n
-
-
-def sines_us(n, repeat):
-    """Time the sines alone of one plant step, one vessel: (wall, cpu) us per step.
-
-    The environment evaluates its wave loads at the 4 RK4 stages, each one ``np.sin`` of its
-    (6, n_components) argument block (sin and cos of the two transfer arguments and of the
-    phase): the transcendental arithmetic no restructuring of the numpy code removes.
-    """
-    plant = Plant(PlantConfig(), seeds=[1])
-    work = plant.environment._work
-    args, sines = work.args.copy(), work.sines
-
-    def step():
-        for _ in range(4):
-            np.sin(args, out=sines)
-    w, c = timed(step, n, blocks=max(repeat, 1))
     return 1e6 * w / n, 1e6 * c / n
 
 
@@ -100,9 +90,12 @@ def main(argv=None):
         "loop pid, 1 vessel": loop_us("pid", 1, n1, args.repeat),
         f"loop rafc, batch {args.batch}, per vessel": loop_us("rafc", args.batch, nb,
                                                                args.repeat),
+        "loop rafc, 1 vessel, stepped objects": loop_us("rafc", 1, nb, args.repeat,
+                                                        engine="steps"),
+        "case 3 + observer, rafc, 1 vessel": loop_us(
+            "rafc", 1, n1, args.repeat, sc=scenario(3, measurement="observer")),
         "plant step, full environment": plant_us(n1, args.repeat),
         "plant step, environment off": plant_us(n1, args.repeat, environment=False),
-        "wave sines alone (4 RK4 stages)": sines_us(n1, args.repeat),
         "rafc update alone": controller_us("rafc", n1, args.repeat),
         "pid update alone": controller_us("pid", n1, args.repeat),
     }
@@ -111,16 +104,24 @@ def main(argv=None):
     print(f"{'what':<36} {'wall us':>9} {'cpu us':>9}")
     for k, (w, c) in rows.items():
         print(f"{k:<36} {w:9.1f} {c:9.1f}")
+    full_w, full_c = full_case1_s()
+    print(f"{'full case 1, rafc (87,000 steps), s':<36} {full_w:9.2f} {full_c:9.2f}")
     single = rows["loop rafc, 1 vessel"][0]
     batch = rows[f"loop rafc, batch {args.batch}, per vessel"][0]
-    print(f"goals: 1 vessel <= {GOAL_SINGLE_US:.0f} us/step: {single:.0f} "
-          f"({'met' if single <= GOAL_SINGLE_US else 'not met'}); batch 64 <= "
-          f"{GOAL_BATCH_US:.0f} us per vessel-step: {batch:.0f} "
-          f"({'met' if batch <= GOAL_BATCH_US and args.batch == 64 else 'not met'})")
+    observed = rows["case 3 + observer, rafc, 1 vessel"][0]
+
+    def verdict(value, goal, ok=True):
+        return f"{value:.1f} ({'met' if value <= goal and ok else 'not met'})"
+    print(f"goals: paper loop 1 vessel <= {GOAL_SINGLE_US:g} us/step: "
+          f"{verdict(single, GOAL_SINGLE_US)}; batch 64 <= {GOAL_BATCH_US:g} us per "
+          f"vessel-step: {verdict(batch, GOAL_BATCH_US, args.batch == 64)}; thrusters + "
+          f"observer <= {GOAL_OBSERVER_US:g} us/step: {verdict(observed, GOAL_OBSERVER_US)}")
     result = {"bench": "core_loop", "steps": n1, "batch": args.batch, "repeat": args.repeat,
               "wall_us": {k: v[0] for k, v in rows.items()},
               "cpu_us": {k: v[1] for k, v in rows.items()},
+              "full_case1_s": {"wall": full_w, "cpu": full_c},
               "goal_single_us": GOAL_SINGLE_US, "goal_batch_us": GOAL_BATCH_US,
+              "goal_observer_us": GOAL_OBSERVER_US,
               "load_average_1min": os.getloadavg()[0]}
     print("BENCH_JSON " + json.dumps(result, sort_keys=True))
     return result
