@@ -113,6 +113,8 @@ class ControlNode(SuiteNode):
         self.last_valid = None  # (t, tau, tau_cmd, saturated) of the last valid command
         self.rejected_states = 0
         self.repeated = 0       # repeated states answered again (lockstep resends)
+        # the pair's parameters are declared before the first publisher checks the overrides
+        self.pair = PairMember(self, shared_process)
         qos_out, qos_in = topics.publisher_qos(), topics.subscription_qos()
         self.pub_tau = self.counted_publisher(ControlForce, topics.TAU, qos_out)
         self.pub_status = self.counted_publisher(ControllerStatus, topics.STATUS, qos_out)
@@ -128,7 +130,6 @@ class ControlNode(SuiteNode):
         self.status_msg.controller = self.name
         self.wrench_msg = WrenchStamped()
         self.wrench_msg.header.frame_id = self.settings.body_frame
-        self.pair = PairMember(self, shared_process)
         self.get_logger().info(f"controller {self.name} ready (dt={self.dt} s); waiting for "
                                f"'{topics.STATE}' and '{topics.REFERENCE}'")
 

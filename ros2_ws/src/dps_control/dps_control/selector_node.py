@@ -52,6 +52,9 @@ class SelectorNodeSettings:
 class SelectorNode(SuiteNode):
     """Thin ROS wrapper of dps_control.selector.Selector."""
 
+    SETTINGS = ((Timing, ""), (VesselConfig, ""), (SelectorSettings, ""),
+                (SelectorNodeSettings, ""))
+
     def __init__(self, **node_kwargs):
         super().__init__(NAME, **node_kwargs)
         self.dt = self.declare_settings(Timing).dt

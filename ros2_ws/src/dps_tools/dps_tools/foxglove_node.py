@@ -128,6 +128,8 @@ def fill_message(msg, data):
 class FoxgloveNode(SuiteNode):
     """The live view's server node (see the module docstring)."""
 
+    SETTINGS = ((FoxgloveNodeSettings, ""), (ThrusterFileSettings, ""))
+
     def __init__(self, **node_kwargs):
         super().__init__(NAME, **node_kwargs)
         settings = self.declare_settings(FoxgloveNodeSettings)
