@@ -355,7 +355,8 @@ def test_a_port_in_use_is_one_line_and_exit_2():
 def test_foxglove_bag_help_and_bad_input_are_one_screen_or_one_line(tmp_path):
     script = str(REPO / "scripts" / "foxglove_bag.sh")
     res = subprocess.run([script, "--help"], capture_output=True, text=True, timeout=60)
-    assert res.returncode == 0 and "scripts/foxglove_bag.sh BAG" in res.stdout
+    assert res.returncode == 0 and "usage: scripts/foxglove_bag.sh" in res.stdout, res.stdout
+    assert "--thrusters FILE" in res.stdout and "BAG" in res.stdout
     assert "setup:" not in res.stdout + res.stderr
     res = subprocess.run([script, str(tmp_path / "no_bag")], capture_output=True, text=True,
                          timeout=300)

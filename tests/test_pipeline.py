@@ -328,7 +328,7 @@ def _score(*args):
 
 @pytest.mark.parametrize("args, needle", [
     (["--seed", "x"], "--seed: invalid int value: 'x'"),
-    (["--case", "4"], "--case: invalid choice: 4"),
+    (["--case", "5"], "--case: invalid choice: 5"),
     (["--bogus"], "unrecognized arguments: --bogus"),
 ])
 def test_scorer_refuses_bad_options_with_one_line(tmp_path, args, needle):
