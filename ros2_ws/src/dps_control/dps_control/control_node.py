@@ -105,6 +105,7 @@ class ControlNode(SuiteNode):
         self.thrusters = self.settings.actuation == "thrusters"
         if self.thrusters:
             self.controller.use_applied_force(True)
+        self._load_kernels(build(gains))
         self.applied_step = -1  # last step whose attained force the law has taken
         self.states = {}
         self.references = {}
@@ -132,6 +133,17 @@ class ControlNode(SuiteNode):
         self.wrench_msg.header.frame_id = self.settings.body_frame
         self.get_logger().info(f"controller {self.name} ready (dt={self.dt} s); waiting for "
                                f"'{topics.STATE}' and '{topics.REFERENCE}'")
+
+    def _load_kernels(self, spare):
+        """Run a spare copy of the law once, so its compiled kernels are loaded before ready.
+
+        Loading numba's cache takes a moment at a kernel's first call; a realtime plant does
+        not wait for the first answer, so that moment must not fall on the first state.
+        """
+        spare.use_applied_force(self.thrusters)
+        zero = np.zeros(3)
+        spare.update(zero, zero, zero, zero)
+        spare.applied(zero)
 
     def _set_gains(self, gains):
         self.controller.set_gains(gains)
