@@ -12,7 +12,8 @@ line. With `actuation:=thrusters` the node also subscribes `thrusters/allocation
 anti-windup uses the force really attained; state k + 1 is answered once the allocation of
 step k is there, so the run stays deterministic.
 
-Parameters: `controller`, `dt`, `actuation`, the nominal vessel (`M`, `D`, `tau_max`,
+Parameters: `controller` (a registered law, a plugin's entry point name or `module:Class`:
+docs/plugins.md), `dt`, `actuation`, the nominal vessel (`M`, `D`, `tau_max`,
 `tau_min`), the law's gains (its class's gains_class; live: `ros2 param set /rafc_node
 kappa 0.5` applies from the next step, a bad value is refused with its reason),
 `hold_time_s` and `wrench_every` (live), `body_frame`. In a redundant pair (`pair_name` a
@@ -35,7 +36,7 @@ from geometry_msgs.msg import WrenchStamped
 
 from dps_control import laws
 from dps_control.controllers import CONTROLLERS, make_controller
-from dps_control.plugins import gains_class
+from dps_control.plugins import gains_class, law_class
 from dps_control.redundancy_node import PairMember, PairSettings
 
 MAX_PENDING = 10000  # bound on buffered unpaired states/references
@@ -60,10 +61,12 @@ class ControlNodeSettings:
 def law_settings(default):
     """Make the settings class holding the one read-only parameter ``controller``.
 
-    Its default is the law the executable is named after.
+    Its default is the law the executable is named after (or the plugin chosen).
     """
+    names = CONTROLLERS if default in CONTROLLERS else (*CONTROLLERS, default)
     return make_dataclass("ControlLaw", [(
-        "controller", str, setting(default, "control law", choices=CONTROLLERS))])
+        "controller", str, setting(default, "control law (a registered name, a plugin's "
+                                   "name or module:Class)", choices=names))])
 
 
 class ControlNode(SuiteNode):
@@ -84,9 +87,10 @@ class ControlNode(SuiteNode):
         # which law (and so which gains) is known only once `controller` is read
         chosen = self.declare_parameter("controller", default_controller).value
         self.undeclare_parameter("controller")
-        if chosen not in CONTROLLERS:
-            raise ParameterError(f"parameter 'controller' = {chosen!r}: must be one of "
-                                 f"{', '.join(CONTROLLERS)}")
+        try:
+            law_class(chosen)   # a registered law, a plugin or module:Class (one line if not)
+        except ValueError as exc:
+            raise ParameterError(f"parameter 'controller' = {chosen!r}: {exc}") from None
         self.name = self.declare_settings(law_settings(chosen)).controller
         self.dt = self.declare_settings(Timing).dt
         self.vessel = vessel = self.declare_settings(VesselConfig)

@@ -15,7 +15,7 @@ from pathlib import Path
 import yaml
 from dps_common import schema
 from dps_common.faults import FaultError, after_end, faults_from_list, format_fault
-from dps_control.controllers import CONTROLLERS
+from dps_control.plugins import law_class
 from dps_control.paths import case_duration
 from dps_loop.redundancy import FAULT_TARGETS as PAIR_TARGETS
 from dps_loop.redundancy import check_pair_faults
@@ -266,8 +266,10 @@ def parse_campaign(data, source="campaign"):
                   for i, e in enumerate(_as_list(f"{source}: cases", data["cases"], "cases")))
     controllers = _as_list(f"{source}: controllers", data["controllers"], "controllers")
     for i, c in enumerate(controllers):
-        if c not in CONTROLLERS:
-            _fail(f"{source}: controllers[{i}]", f"{c!r} must be one of {', '.join(CONTROLLERS)}")
+        try:
+            law_class(c)                # registered, a plugin or module:Class
+        except ValueError as exc:
+            _fail(f"{source}: controllers[{i}]", f"{c!r}: {exc}")
     if len(set(controllers)) != len(controllers):
         _fail(f"{source}: controllers", f"{controllers!r} repeats a controller")
     seeds = _seeds(f"{source}: seeds", data["seeds"])

@@ -38,7 +38,7 @@ from dps_control.attainable import (
     holding_margin,
     worst_single_failure,
 )
-from dps_control.controllers import CONTROLLERS
+from dps_control.plugins import law_class
 from dps_eval.station import core_station_metrics
 from dps_loop.core import run_core
 from dps_loop.scenario import scenario
@@ -266,9 +266,10 @@ def _level3_options(args):
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {args.out}: exists and is not a directory")
-    if args.controller not in CONTROLLERS:
-        raise ValueError(f"--controller {args.controller!r}: must be one of "
-                         f"{', '.join(CONTROLLERS)}")
+    try:
+        law_class(args.controller)      # registered, a plugin or module:Class
+    except ValueError as exc:
+        raise ValueError(f"--controller {args.controller!r}: {exc}") from None
     step = check_step(args.step_deg)
     duration = DEFAULT_DURATION_S
     if args.duration is not None:

@@ -34,7 +34,7 @@ from dps_common.faults import Fault
 from dps_common.marine import DEFAULT_DT, wrap_angle
 from dps_common.provenance import code_version
 from dps_common.thrusters import load_layout
-from dps_control.controllers import CONTROLLERS
+from dps_control.plugins import law_class
 from dps_eval.station import FOOTPRINT_RADIUS_M
 from dps_loop.core import run_core
 from dps_loop.observation import observer_for_sea
@@ -220,7 +220,8 @@ def run_condition(theta_deg, condition, controller, criteria, failed=None, thrus
                   environment=None, seeds=None):
     """One Level 3 run (in-memory core) and its decision: a JSON-ready dict.
 
-    ``controller``: a name of dps_control.controllers.CONTROLLERS or an object built for
+    ``controller``: a law name (dps_control.plugins.law_class: registered, plugin or
+    module:Class) or an object built for
     batch len(seeds) (run_core). ``seeds``: the wave realisations (default
     ``criteria.seeds``), run as one batch; with more than one, the decision combines them
     (``combine_realisations``) and ``realisations`` lists each one's. Adds dp_number,
@@ -387,9 +388,8 @@ def level3(thrusters_file="", controller="rafc", criteria=None, step_deg=DIRECTI
     _check_table(table)
     drift = bool(environment is not None and environment.wave_drift_enabled)
     slow = bool(drift and environment.wave_drift_slowly_varying)
-    if isinstance(controller, str) and controller not in CONTROLLERS:
-        raise ValueError(f"--controller {controller!r}: must be one of "
-                         f"{', '.join(CONTROLLERS)}")
+    if isinstance(controller, str):
+        law_class(controller)           # registered, a plugin or module:Class (one line)
     thetas = [float(v) for v in directions(check_step(step_deg))]
     layout = load_layout(thrusters_file or None)
     start = time.monotonic()
