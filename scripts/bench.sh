@@ -41,6 +41,8 @@ fi
   python bench/bench_core.py --steps "$core_steps"
   echo; echo "== controllers (bench/bench_control.py --steps $ctrl_steps)"
   python bench/bench_control.py --steps "$ctrl_steps"
+  echo; echo "== a plugin law beside the built-in ones (bench/bench_plugin.py --steps $ctrl_steps)"
+  python bench/bench_plugin.py --steps "$ctrl_steps"
   echo; echo "== ROS loop vs DDS ping-pong floor (bench/bench_loop.py --steps $loop_steps)"
   python bench/bench_loop.py --steps "$loop_steps" --repeat 2
   echo; echo "== recorder throughput (bench/bench_recorder.py)"
