@@ -50,6 +50,7 @@ def test_loop_bench_runs_every_variant():
     ("bench_sim.py", ["--steps", "50", "--batch", "4"]),
     ("bench_control.py", ["--quick", "--repeat", "1"]),
     ("bench_core.py", ["--steps", "30", "--batch", "4", "--repeat", "1"]),
+    ("bench_plugin.py", ["--steps", "50", "--repeat", "1"]),
 ])
 def test_core_benches_run(script, args):
     assert _bench(script, *args)
