@@ -122,6 +122,17 @@ def test_plugin_through_compare_core_results_beside_a_baseline():
     assert traces[PLUGIN][1].shape == (7001, 3)
 
 
+def test_compare_cli_takes_a_plugin_in_memory_only():
+    from dps_common.cli import UsageError
+    from dps_tools.compare_runs import parse_args
+    args = parse_args(["--core", "--case", "1", "--controllers", f"pid {PLUGIN}"])
+    assert args.controllers == ["pid", PLUGIN]
+    with pytest.raises(UsageError, match="runs with --core"):
+        parse_args(["--case", "1", "--controllers", f"pid {PLUGIN}"])
+    with pytest.raises(UsageError, match="no_such_pkg"):
+        parse_args(["--core", "--case", "1", "--controllers", "no_such_pkg.m:L"])
+
+
 def test_plugin_in_a_campaign_and_a_level3_direction(tmp_path):
     from dps_studies.campaign import run_campaign
     from dps_studies.campaign_file import CampaignError, parse_campaign

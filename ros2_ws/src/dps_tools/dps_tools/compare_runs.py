@@ -28,6 +28,7 @@ from dps_common.cli import (
     repo_dir,
 )
 from dps_control.laws import LAWS
+from dps_control.plugins import law_class
 from dps_studies.compare import core_results, horizon_steps, ros_results, write_outputs
 
 from dps_tools.compare_args import build_parser
@@ -46,9 +47,14 @@ def parse_args(argv):
     names = " ".join(args.controllers or LAWS).split()
     if not names:
         raise UsageError("--controllers '': give at least one controller")
-    bad = [c for c in names if c not in LAWS]
-    if bad:
-        raise UsageError(f"--controllers '{bad[0]}': must be one of {', '.join(LAWS)}")
+    for c in (c for c in names if c not in LAWS):
+        if not args.core:   # a plugin law runs in memory; a ROS run starts a law's node
+            raise UsageError(f"--controllers '{c}': must be one of {', '.join(LAWS)} (a "
+                             "plugin, module:Class, runs with --core)")
+        try:
+            law_class(c)
+        except ValueError as exc:
+            raise UsageError(f"--controllers '{c}': {exc}") from None
     args.controllers = names
     seeds = args.seeds if args.seeds is not None else "1"
     if not seeds.isdigit() or int(seeds) < 1:
