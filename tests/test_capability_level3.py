@@ -489,8 +489,10 @@ def test_interrupted_level3_ends_in_one_line_and_keeps_its_directions(tmp_path):
 
     def ignore_sigint():
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # 36 directions of 900 s runs: after the first is kept, the rest take a minute or more
+    # even compiled, so the signal comes long before the end
     proc = subprocess.Popen([sys.executable, "-m", "dps_studies.capability", "--level3", "--out",
-                             str(out), "--step-deg", "30", "--duration", "30", "--workers",
+                             str(out), "--step-deg", "10", "--duration", "900", "--workers",
                              "1"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, preexec_fn=ignore_sigint)
     deadline = time.monotonic() + 600
@@ -506,9 +508,9 @@ def test_interrupted_level3_ends_in_one_line_and_keeps_its_directions(tmp_path):
     assert err.strip().splitlines()[-1] == (
         f"capability: interrupted; {len(kept)} finished direction(s) are kept in {keep} "
         "(the same command resumes)"), err[-2000:]
-    assert 1 <= len(kept) < 12 and not (out / "level3.json").exists()
+    assert 1 <= len(kept) < 36 and not (out / "level3.json").exists()
     from dps_studies import dnv_level3
-    criteria = Level3Criteria(duration_s=30.0)
+    criteria = Level3Criteria(duration_s=900.0)
     for f in kept:
         theta = float(f.stem.split("_")[1])
         key = dnv_level3.direction_key(theta, "rafc", criteria, LEVEL1_TABLE, "", None)
