@@ -550,3 +550,25 @@ def test_a_controller_crash_in_case4_is_a_changeover_and_no_change(tmp_path):
     m = json.loads(crash["metrics_json"])["changeover"]
     assert (m["from"], m["to"]) == ("a", "b")
 
+
+
+def test_code_version_is_the_suites_code_only(tmp_path, monkeypatch):
+    """A plugin's dps_* package on sys.path does not change the rows' code version.
+
+    SUITE_PACKAGES names every package of ros2_ws/src but the generated dps_msgs, and a
+    change of one of its sources changes the version.
+    """
+    from dps_common import provenance
+    names = {p.name for p in (REPO / "ros2_ws" / "src").iterdir() if (p / "setup.py").exists()}
+    assert set(provenance.SUITE_PACKAGES) == names - {"dps_msgs"}
+    before = provenance.code_version()
+    fake = tmp_path / "dps_fake_law"
+    fake.mkdir()
+    (fake / "__init__.py").write_text("X = 1\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    assert "dps_fake_law" not in provenance.suite_packages()
+    assert provenance.code_version() == before
+    # a package the suite names does count
+    named = provenance.SUITE_PACKAGES + ("dps_fake_law",)
+    monkeypatch.setattr(provenance, "SUITE_PACKAGES", named)
+    assert provenance.code_version() != before

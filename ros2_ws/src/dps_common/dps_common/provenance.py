@@ -98,10 +98,16 @@ def git_version(repo=None):
     return (commit or None), (dirty if commit else None)
 
 
+#: the suite's Python packages (dps_msgs is generated); a plugin's package on sys.path,
+#: such as examples/dps_example_law, is not the suite's code
+SUITE_PACKAGES = ("dps_bag", "dps_common", "dps_control", "dps_eval", "dps_loop", "dps_sim",
+                  "dps_studies", "dps_tools")
+
+
 def suite_packages():
-    """Names of the suite's Python packages on sys.path (``dps_*`` but dps_msgs), sorted."""
-    return sorted({m.name for m in pkgutil.iter_modules()
-                   if m.ispkg and m.name.startswith("dps_") and m.name != "dps_msgs"})
+    """Names of the suite's Python packages that are importable here, sorted."""
+    found = {m.name for m in pkgutil.iter_modules() if m.ispkg}
+    return [name for name in SUITE_PACKAGES if name in found]
 
 
 def code_version():
