@@ -19,6 +19,7 @@ import sys
 import time
 
 import rclpy
+from rclpy.task import Future
 from dps_common import topics
 from dps_common.node import make_executor
 from dps_msgs.msg import ControlForce, ControllerStatus, EnvironmentForce, Reference, VesselState
@@ -27,6 +28,13 @@ from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 
 RESEND_S = 1.0   # the plant resends a state unanswered this long (wall s)
+
+
+def set_done(state, value):
+    """Set a role's ``done`` flag; True completes its ``ended`` future (ends the spin)."""
+    state["done"] = value
+    if value and not state["ended"].done():
+        state["ended"].set_result(True)
 
 
 def make_role(role, n):
@@ -38,7 +46,7 @@ def make_role(role, n):
     """
     node = rclpy.create_node(f"pingpong_{role}")
     qos, qos_in = topics.publisher_qos(), topics.subscription_qos()   # the suite's QoS
-    state = {"k": 0, "done": False, "t0": None, "sent": 0.0, "resent": 0}
+    state = {"k": 0, "done": False, "t0": None, "sent": 0.0, "resent": 0, "ended": Future()}
     if role == "plant":
         pub = node.create_publisher(VesselState, topics.STATE, qos)
         pub_env = node.create_publisher(EnvironmentForce, topics.ENVIRONMENT, qos)
@@ -61,7 +69,7 @@ def make_role(role, n):
                 return
             state["k"] += 1
             if state["k"] > n:
-                state["done"] = True
+                set_done(state, True)
                 return
             send()
             state["sent"] = time.perf_counter()
@@ -89,7 +97,7 @@ def make_role(role, n):
                     topics.stamp_from_seconds(ref.header.stamp, j * 0.1)
                     pub.publish(ref)
                     sent.add(j)
-            state["done"] = m.step >= n
+            set_done(state, m.step >= n)
 
         node.create_subscription(VesselState, topics.STATE, on_state, qos_in)
         return node, state, None
@@ -114,7 +122,7 @@ def make_role(role, n):
             pub_w.publish(wrench)
             pub_s.publish(status)
             state["answered"] = True
-            state["done"] = k >= n
+            set_done(state, k >= n)
 
     node.create_subscription(VesselState, topics.STATE, lambda m: pair("state", m), qos_in)
     node.create_subscription(Reference, topics.REFERENCE, lambda m: pair("ref", m), qos_in)
@@ -141,7 +149,8 @@ def main():
         timeout = 0.1
         start()
     while not ends["done"]:
-        executor.spin_once(timeout_sec=timeout)
+        # as dps_common.node.run_nodes spins: no Python between callbacks until the end
+        executor.spin_until_future_complete(ends["ended"], timeout_sec=timeout)
         if plant is not None and not plant["done"] and \
                 time.perf_counter() - plant["sent"] > RESEND_S:
             plant["send"]()

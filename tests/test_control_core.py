@@ -476,6 +476,32 @@ def test_disturbance_gain_negative_control_broken_laws_are_clearly_worse():
     assert np.all(frozen > 3.0 * intact), (intact, frozen)
 
 
+def test_kernel_parameters_follow_a_replaced_gain():
+    """A replaced gain (or set_gains) reaches the very next update despite the cached P.
+
+    The result equals that of a law whose parameters are laid out afresh with that gain.
+    """
+    eta, nu, z = np.array([3.0, -2.0, 0.1]), np.array([0.2, 0.1, 0.0]), np.zeros(3)
+    c, ref = ctrl("rafc"), ctrl("rafc")
+    for law in (c, ref):
+        law.update(eta, nu, z, z)
+    c.k_rc = 4.0 * np.asarray(c.k_rc)
+    ref.k_rc = 4.0 * np.asarray(ref.k_rc)
+    ref._params = None                      # the uncached layout, as at the first update
+    assert np.array_equal(c.params(), ref._layout_params())
+    kept = ctrl("rafc")
+    kept.update(eta, nu, z, z)
+    a, b, k = (law.update(eta, nu, z, z) for law in (c, ref, kept))
+    assert np.array_equal(a.tau, b.tau)
+    assert np.array_equal(a.status["delta_rc"], b.status["delta_rc"])
+    assert not np.array_equal(a.status["delta_rc"], k.status["delta_rc"])
+    before = c.params().copy()
+    c.set_gains(gains_class("rafc")(kappa=0.5))     # default 0.3: k_rc scales by 5/3
+    assert np.allclose(c.k_rc, 0.5 / 0.3 * kept.k_rc)
+    assert np.array_equal(c.params(), c._layout_params())
+    assert not np.array_equal(c.params(), before)
+
+
 # ----------------------------------------------------------------------------- reference
 def test_reference_model_speed_limits_and_convergence():
     ref = ReferenceModel(dt=DT)

@@ -2,7 +2,8 @@
 
 Every suite node is a :class:`SuiteNode`. The contract ``run`` relies on, and nothing else:
 
-- ``done``: set (``finish()`` or ``fail()``) when the node has ended its work; the runner
+- ``done``: set (``finish()`` or ``fail()``) when the node has ended its work (the setter
+  completes the runner's ``ended`` future, which ends its spin); the runner
   stops spinning it;
 - ``failure``: None, or the one-line reason the run failed (``fail(reason)``); the process
   then exits 1 printing ``<name>: <reason>`` last on stderr;
@@ -42,6 +43,7 @@ import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.task import Future
 
 from dps_common import faults, overrides, schema, yamlio
 from dps_common import params as _params
@@ -127,6 +129,7 @@ class SuiteNode(Node):
         self._given_argv = (list(_global_argv) if kwargs.get("use_global_arguments", True)
                             else []) + list(kwargs.get("cli_args") or [])
         self._checked = False
+        self.ended = None
         self.done = False
         self.failure = None
         self._counted = []
@@ -187,6 +190,18 @@ class SuiteNode(Node):
                                      "parameters": values}, flat_lists=True))
 
     # -- the contract
+    @property
+    def done(self):
+        """True once the node has ended its work (``finish()``, ``fail()``, or its own code)."""
+        return self.__dict__.get("_done", False)
+
+    @done.setter
+    def done(self, value):
+        self._done = bool(value)
+        ended = self.__dict__.get("ended")
+        if self._done and ended is not None and not ended.done():
+            ended.set_result(self.get_name())   # wakes run_nodes' spin
+
     def finish(self):
         """End the node's work normally."""
         self.done = True
@@ -395,9 +410,18 @@ def run_nodes(factories, name, args=None, kind=None):
                         n.request_stop()
             signal.signal(signal.SIGINT, on_signal)
             signal.signal(signal.SIGTERM, on_signal)
-        stopping = False
+        stopping, ended = False, Future()
+        for node in nodes:
+            node.ended = ended
+            if node.done:
+                ended.set_result(node.get_name())
         while rclpy.ok() and not all(n.done for n in nodes):
-            executor.spin_once(timeout_sec=0.5)
+            # until the first node ends, no Python between callbacks (about 8 us per
+            # callback less than a spin_once loop); then spin_once while the others stop
+            if stopping:
+                executor.spin_once(timeout_sec=0.5)
+            else:
+                executor.spin_until_future_complete(ended, timeout_sec=0.5)
             if not stopping and any(n.done for n in nodes):
                 stopping = True
                 for n in nodes:

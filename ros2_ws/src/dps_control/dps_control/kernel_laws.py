@@ -5,7 +5,8 @@
 arithmetic in dps_control.control_kernels). Each keeps its derived gains as attributes
 (Kp, Kd, E, Edot, lam, U, gamma, k_rc, leak, theta0, ...; set_gains derives them, and a
 caller may replace one, per vessel too, e.g. a broken law for a negative control):
-``params()`` lays them out as the kernels' parameters ``P`` (B, P_SIZE) at every update.
+``params()`` lays them out as the kernels' parameters ``P`` (B, P_SIZE), again after any
+assignment of an attribute.
 Its state is plain arrays (B vessels): ``theta`` (B, 3, 25)
 and ``n_blocked`` (B, 3) int of the adaptive laws, ``integral`` (mcf, body frame) or
 ``z`` (pid, earth frame) (B, 3), named by ``state_fields``: ``state_arrays()`` returns them
@@ -26,6 +27,10 @@ __all__ = ["FuzzyController", "MCFController", "AFCController", "RAFCController"
            "PIDController", "KernelLaw"]
 
 
+#: the attributes a step itself sets: assigning them keeps the cached kernel parameters
+STEP_ATTRIBUTES = frozenset({"_params", "_pending", "last_xi", "_theta0_stats"})
+
+
 class KernelLaw(_Controller):
     """A law computed by dps_control.control_kernels (see the module docstring)."""
 
@@ -39,8 +44,24 @@ class KernelLaw(_Controller):
         super()._derive(gains)
         self._law_gains(gains)
 
+    def __setattr__(self, name, value):
+        """Set an attribute; any but a step's own (STEP_ATTRIBUTES) drops the cached P."""
+        if name not in STEP_ATTRIBUTES:
+            object.__setattr__(self, "_params", None)
+        object.__setattr__(self, name, value)
+
     def params(self):
-        """Lay out the kernels' parameters (B, P_SIZE) from the controller's attributes."""
+        """Return the kernels' parameters (B, P_SIZE) of the controller's attributes (cached).
+
+        Laid out again after any attribute is assigned (set_gains, or a caller replacing a
+        gain); a gain changed in place (``law.Kp[0] = 2``) is not seen: assign it instead.
+        """
+        P = self.__dict__.get("_params")
+        if P is None:
+            P = self._params = self._layout_params()
+        return P
+
+    def _layout_params(self):
         B = self.batch
         P = np.zeros((B, ck.P_SIZE))
 
@@ -83,8 +104,10 @@ class KernelLaw(_Controller):
     def _compute(self, eta, nu, eta_d, eta_d_dot):
         B = self.batch
 
-        def rows(a):
-            return kernel_array(np.broadcast_to(np.asarray(a, dtype=float), (B, 3)))
+        def rows(a):    # (B, 3) float rows as the kernels take them (update() made a float)
+            if a.shape != (B, 3):
+                a = np.broadcast_to(a, (B, 3))
+            return a if a.flags.c_contiguous and a.flags.writeable else kernel_array(a)
         out = self._out
         ck.command_batch(self.kernel_law, self.params(), self.theta, self.n_blocked, self._integ,
                          rows(eta), rows(nu), rows(eta_d), rows(eta_d_dot), self.feedback,

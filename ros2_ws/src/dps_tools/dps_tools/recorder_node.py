@@ -18,8 +18,8 @@ rewritten at every split, and the open chunk is written out every ``chunk_interv
 (0.25 s), so a SIGKILL loses about the last ``reorder_window_s`` + ``chunk_interval_s`` of
 messages and ``reindex`` salvages the rest. Stopping: SIGINT/SIGTERM start a drain (at
 most ``drain_timeout_s``), a second signal stops at once. Executors: alone on the
-SingleThreadedExecutor (message info); composed (``events_executor=True``) the first
-message of each callback is stamped with the callback's time. Manual: docs/bags.md.
+SingleThreadedExecutor (message info); composed (``events_executor=True``) a message is
+stamped with its callback's time. Manual: docs/bags.md.
 """
 import signal
 import sys
@@ -340,12 +340,14 @@ class RecorderNode(SuiteNode):
         return count
 
     def _callback(self, index):
-        def callback(data, info):
+        def callback(data, info, drain=True):
             try:
                 self._record(index, data, info)
-                # Take what else is queued on this subscription right here: one executor
-                # round per message costs ~100 us, a direct take a few us.
-                self._take_all(index, self._entries[index].sub, DRAIN_BATCH - 1)
+                # SingleThreadedExecutor: take what else is queued on this subscription right
+                # here (one executor round per message costs ~100 us, a direct take a few us);
+                # the EventsExecutor has an event per message, at a few us each
+                if drain:
+                    self._take_all(index, self._entries[index].sub, DRAIN_BATCH - 1)
                 self._last_message = time.monotonic()
             except Exception as exc:  # noqa: BLE001 - one line, exit code 1
                 if self.failure is None:
@@ -354,10 +356,10 @@ class RecorderNode(SuiteNode):
         if self.executor_kind != "events":
             return callback
 
-        def first(data):
+        def event(data):
             now = time.time_ns()   # the message info is not passed (see Executors)
-            callback(data, {"received_timestamp": now, "source_timestamp": now})
-        return first
+            callback(data, {"received_timestamp": now, "source_timestamp": now}, False)
+        return event
 
     def _on_timer(self):
         now = time.monotonic()
