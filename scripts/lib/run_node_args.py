@@ -13,6 +13,9 @@ import types
 from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[2] / "ros2_ws" / "src"
+# the packages' setup.py files run in this process (without scripts/env.sh, so that --help
+# works before setup): should one of them ever start DDS, it stays on loopback
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 
 def _entry_points(setup_py):
