@@ -102,6 +102,28 @@ def test_jobs_in_worker_processes_give_the_serial_result():
         assert measured(serial[job][0]) == measured(pooled[job][0]), job
 
 
+def test_figures_written_in_worker_processes_equal_the_serial_ones(tmp_path):
+    """write_results with jobs=2 (the figures in a pool) writes what jobs=1 writes."""
+    import time
+
+    from dps_studies.results import run_all, write_results
+    kw = dict(cases=[1], controllers=["pid", "rafc"], seeds=[0, 1])
+    runs, walls = run_all(steps=4500, **kw)
+    pages = {}
+    for jobs in (1, 2):
+        out = tmp_path / f"jobs{jobs}" / "results.md"
+        pages[jobs] = write_results(out, runs, walls, steps=4500, command="c", started="s",
+                                    t0=time.perf_counter(), commit="x", machine_line="m",
+                                    jobs=jobs, **kw)
+    assert [line for line in pages[1].splitlines() if "Wall time" not in line] == \
+        [line for line in pages[2].splitlines() if "Wall time" not in line]
+    for job in ("case1_model", "case1_raw_steps"):
+        a, b = (tmp_path / f"jobs{j}" / "results" / job for j in (1, 2))
+        for name in ("table.md", "table.json", "overlay.png", "gains.png", "paired.png"):
+            assert (b / name).stat().st_size > 0, (job, name)
+            assert (a / name).read_bytes() == (b / name).read_bytes(), (job, name)
+
+
 @pytest.mark.parametrize("tool", ["results", "compare"])
 def test_an_interrupt_ends_the_tool_in_one_line(tmp_path, monkeypatch, capsys, tool):
     """Ctrl-C while simulating: exit 130, one line saying what is kept, nothing written."""

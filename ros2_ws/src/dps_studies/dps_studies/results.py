@@ -213,9 +213,33 @@ W_k = [t_k, t_k+1): y0 = eta(t_k), yss = mean of eta over the last 60 s of W_k.
 """
 
 
+def _write_job(args):
+    """write_outputs of one (case, mode) in a worker process (its tables and figures)."""
+    results, traces, case, job_dir, raw_steps, data = args
+    return write_outputs(results, traces, case, job_dir, raw_steps=raw_steps, data=data)
+
+
+def write_jobs(fig_root: Path, runs, data, jobs=1):
+    """Write every (case, mode) directory, ``jobs`` at a time; {(case, mode): markdown}."""
+    tasks = [(results, traces, case, fig_root / f"case{case}_{mode}", mode == "raw_steps",
+              data[(case, mode)]) for (case, mode), (results, traces) in runs.items()]
+    if jobs > 1 and len(tasks) > 1:
+        # the figures are most of this time; on an interrupt the with block ends the workers
+        with multiprocessing.Pool(min(jobs, len(tasks)),
+                                  initializer=worker_ignores_signals) as pool:
+            markdowns = pool.map(_write_job, tasks, chunksize=1)
+    else:
+        markdowns = [_write_job(t) for t in tasks]
+    return dict(zip(runs, markdowns))
+
+
 def write_results(out: Path, runs, walls, *, cases, controllers, seeds, steps, command,
-                  started, wall_s, commit, machine_line):
-    """Write the per-job directories and the results page; return the page's text."""
+                  started, t0, commit, machine_line, jobs=1):
+    """Write the per-job directories and the results page; return the page's text.
+
+    ``t0``: time.perf_counter() at the command's start; the page's wall time runs from it
+    to the last figure (simulations, scoring and figures).
+    """
     fig_root = out.parent / out.stem
     tables, sections = {}, []
     data = {key: comparison(results, key[0], raw_steps=(key[1] == "raw_steps"))
@@ -223,10 +247,11 @@ def write_results(out: Path, runs, walls, *, cases, controllers, seeds, steps, c
     family = (f"every ranked pair of {out.name}: cases {', '.join(map(str, cases))}, both "
               "reference modes, the four ranked quantities")
     m = holm_verdicts([d["paired"] for d in data.values()], family)
-    for (case, mode), (results, traces) in runs.items():
+    markdowns = write_jobs(fig_root, runs, data, jobs)
+    wall_s = time.perf_counter() - t0
+    for case, mode in runs:
         job_dir = fig_root / f"case{case}_{mode}"
-        markdown = write_outputs(results, traces, case, job_dir, raw_steps=(mode == "raw_steps"),
-                                 data=data[(case, mode)])
+        markdown = markdowns[(case, mode)]
         tables[(case, mode)] = json.loads((job_dir / "table.json").read_text())
         rel = os.path.relpath(job_dir, out.parent)
         wall = sum(w for (c, m, _), w in walls.items() if (c, m) == (case, mode))
@@ -248,8 +273,9 @@ def write_results(out: Path, runs, walls, *, cases, controllers, seeds, steps, c
         f"- Command: `{command}`",
         f"- Git commit: {commit}",
         f"- Versions: {', '.join(f'{k} {v}' for k, v in versions().items())}",
-        f"- Wall time: {wall_s:.0f} s for this command; each section gives the simulation "
-        f"wall time of its jobs (a job reused from the cache keeps the time it took)",
+        f"- Wall time: {wall_s:.0f} s for this command (simulations, scoring and figures); "
+        f"each section gives the simulation wall time of its jobs (a job reused from the "
+        f"cache keeps the time it took)",
         f"- Runs: in-memory closed loop (`dps_loop.core.run_core`, bit-identical to a "
         f"recorded ROS lockstep run), seeds {seeds[0]} .. {seeds[-1]} ({len(seeds)} seeds, "
         f"identical seas for every controller), controllers {', '.join(controllers)}, "
@@ -326,16 +352,15 @@ def main(argv=None):
     try:
         runs, walls = run_all(args.cases, args.controllers, seeds, args.steps, args.jobs,
                               args.cache, code)
+        text = write_results(out, runs, walls, cases=args.cases, controllers=args.controllers,
+                             seeds=seeds, steps=args.steps, command=command, started=started,
+                             t0=t0, commit=commit, machine_line=machine(), jobs=args.jobs)
     except KeyboardInterrupt:
         kept = (f"the finished simulations are kept in {args.cache} (the same command "
                 "resumes)" if args.cache and code else "nothing kept (no cache, or "
                 "uncommitted sources)")
         print(f"results: interrupted; {out} not written, {kept}", file=sys.stderr)
         return 130
-    text = write_results(out, runs, walls, cases=args.cases, controllers=args.controllers,
-                         seeds=seeds, steps=args.steps, command=command, started=started,
-                         wall_s=time.perf_counter() - t0, commit=commit,
-                         machine_line=machine())
     print(text.split("## Response time")[0])
     print(f"results: wrote {out}")
     return 0
