@@ -88,8 +88,10 @@ def _job(args):
 
 def run_all(cases, controllers, seeds, steps=None, jobs=1, cache=None, code=""):
     """{(case, mode): ({controller: [metrics]}, {controller: trace})} and wall s per job."""
+    # the longest paths first (case 2: 11100 s, case 1: 8700 s), so no worker idles long at
+    # the end; the results are keyed, the order of the tasks changes nothing else
     tasks = [(c, m, n, list(seeds), steps, cache, code)
-             for c in cases for m in MODES for n in controllers]
+             for c in sorted(cases, reverse=True) for m in MODES for n in controllers]
     out = {(c, m): ({}, {}) for c in cases for m in MODES}
     walls = {}
     if jobs > 1:
