@@ -5,6 +5,7 @@ turn a stamp back into seconds with ``seconds(sec, nanosec)``. Core runs use the
 trip, so a recorded run and an in-memory run of the same steps have bit-identical time
 vectors.
 """
+import numpy as np
 
 #: Largest difference between a state's stamp and step * dt that is not a dt mismatch (s):
 #: covers a publisher's own rounding of k * dt to nanoseconds (truncation, float error).
@@ -24,6 +25,15 @@ def seconds(sec, nanosec):
 def step_time(k, dt):
     """Time of step k as a stamp gives it back (float seconds)."""
     return seconds(*split(k * dt))
+
+
+def step_times(steps, dt):
+    """Return the times of ``steps`` (int array) as their stamps give them back (float s).
+
+    step_time's rule on arrays, bit for bit: np.rint rounds half to even as round does.
+    """
+    ns = np.rint(np.asarray(steps) * dt * 1e9).astype(np.int64)
+    return (ns // 1_000_000_000) + (ns % 1_000_000_000) * 1e-9
 
 
 def check_step_stamp(step, sec, nanosec, dt):

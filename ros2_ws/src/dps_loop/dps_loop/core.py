@@ -96,7 +96,7 @@ def run_core(sc, controller="rafc", seeds=(0,), n_steps=None, controller_params=
 
 def _times(n, dt):
     """Return the times of the states 0 .. n as their stamps give them back (n + 1,)."""
-    return np.array([stamps.step_time(k, dt) for k in range(n + 1)])
+    return stamps.step_times(np.arange(n + 1), dt)
 
 
 def _steps(sc, plant, ctrl, measure, actuate, n):

@@ -118,8 +118,7 @@ class SensorModel:
     def flag_arrays(self, n):
         """Return flags() of steps 0 .. n-1 as four (n,) bool arrays (the rule, vectorised)."""
         k = np.arange(n)
-        ns = np.rint(k * self.dt * 1e9).astype(np.int64)       # stamps.step_time
-        t = (ns // 1_000_000_000) + (ns % 1_000_000_000) * 1e-9
+        t = stamps.step_times(k, self.dt)
         out = []
         for sensor, period in (("gnss", self.n_gnss), ("gyro", self.n_gyro)):
             drop = np.zeros(n, dtype=bool)
