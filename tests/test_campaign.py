@@ -572,3 +572,16 @@ def test_code_version_is_the_suites_code_only(tmp_path, monkeypatch):
     named = provenance.SUITE_PACKAGES + ("dps_fake_law",)
     monkeypatch.setattr(provenance, "SUITE_PACKAGES", named)
     assert provenance.code_version() != before
+
+
+
+def test_suite_packages_are_regular_packages_only(tmp_path, monkeypatch):
+    """A bare directory named like a package (a namespace portion) is not a suite package."""
+    from dps_common import provenance
+    (tmp_path / "dps_bare").mkdir()
+    (tmp_path / "dps_regular").mkdir()
+    (tmp_path / "dps_regular" / "__init__.py").write_text("")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(provenance, "SUITE_PACKAGES", ("dps_bare", "dps_common", "dps_missing",
+                                                       "dps_regular"))
+    assert provenance.suite_packages() == ["dps_common", "dps_regular"]

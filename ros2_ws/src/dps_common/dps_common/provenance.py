@@ -17,8 +17,8 @@ import datetime
 import hashlib
 import importlib
 import importlib.metadata
+import importlib.util
 import os
-import pkgutil
 import platform
 import subprocess
 from pathlib import Path
@@ -105,9 +105,19 @@ SUITE_PACKAGES = ("dps_bag", "dps_common", "dps_control", "dps_eval", "dps_loop"
 
 
 def suite_packages():
-    """Names of the suite's Python packages that are importable here, sorted."""
-    found = {m.name for m in pkgutil.iter_modules() if m.ispkg}
-    return [name for name in SUITE_PACKAGES if name in found]
+    """Names of the suite's Python packages that are importable here, sorted.
+
+    One find_spec per name (not a scan of every module on sys.path: a campaign's worker
+    asks before every task).
+    """
+    return [name for name in SUITE_PACKAGES if _is_package(name)]
+
+
+def _is_package(name):
+    """Return True when ``name`` is an importable regular package (no namespace portion)."""
+    spec = importlib.util.find_spec(name)
+    return (spec is not None and spec.submodule_search_locations is not None
+            and spec.origin is not None)
 
 
 def code_version():
