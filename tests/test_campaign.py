@@ -575,6 +575,19 @@ def test_code_version_is_the_suites_code_only(tmp_path, monkeypatch):
 
 
 
+def test_every_committed_campaign_file_loads_with_its_stated_size():
+    """campaigns/*.yaml parse; the throughput probe is the example's runs with 60 seeds."""
+    from dps_studies.campaign import expand
+    from dps_studies.campaign_file import load_campaign
+    files = {f.stem: load_campaign(f) for f in sorted((REPO / "campaigns").glob("*.yaml"))}
+    assert set(files) == {"example", "throughput"}
+    sizes = {name: len(expand(c, "v")) for name, c in files.items()}
+    assert sizes == {"example": 12, "throughput": 240}
+    ex, thr = files["example"], files["throughput"]
+    assert (thr.cases, thr.controllers, thr.seas) == (ex.cases, ex.controllers, ex.seas)
+    assert list(thr.seeds) == list(range(60))
+
+
 def test_suite_packages_are_regular_packages_only(tmp_path, monkeypatch):
     """A bare directory named like a package (a namespace portion) is not a suite package."""
     from dps_common import provenance
