@@ -309,6 +309,8 @@ def test_analysis_pairs_same_conditions_and_lists_the_worst_with_commands(tmp_pa
             _row("b0", "pid", 0, 0.15), _row("b1", "pid", 1, 0.20), _row("b2", "pid", 2, 0.5),
             _row("c0", "pid", 0, 9.0, sea="other")]   # no rafc partner: not paired
     pairs = rep.paired(rows)
+    # the rows' order (their keys hash the code version) changes no bit of the result
+    assert json.dumps(rep.paired(rows[::-1])) == json.dumps(pairs)
     (row,) = pairs["metrics"]["fluctuation_m"]
     assert (row["a"], row["b"], row["n"]) == ("rafc", "pid", 3)
     diffs = [0.10 - 0.15, 0.30 - 0.20, 0.2 - 0.5]

@@ -116,12 +116,18 @@ def reproduce_command(row, out):
 
 
 def paired(rows, quantity=None):
-    """paired_differences over conditions: runs of two controllers pair on PAIR_KEYS."""
+    """paired_differences over conditions: runs of two controllers pair on PAIR_KEYS.
+
+    The conditions are taken in the order of their pairing keys, not of the rows (whose
+    keys hash the code version), so a regenerated campaign sums in the same order.
+    """
     quantity = quantities(rows) if quantity is None else quantity
     results = {}
-    for r in rows:
+    keyed = sorted(((json.dumps([r[k] for k in PAIR_KEYS]), r) for r in rows),
+                   key=lambda kr: (kr[0], kr[1]["controller"]))
+    for condition, r in keyed:
         m = json.loads(r["metrics_json"])
-        m["seed"] = json.dumps([r[k] for k in PAIR_KEYS])   # the pairing key
+        m["seed"] = condition                                # the pairing key
         results.setdefault(r["controller"], []).append(m)
     return paired_differences(results, getters={k: g for k, (g, _) in quantity.items()})
 
