@@ -1,6 +1,7 @@
 # Throughput probe (docs/speed.md): the example campaign's runs with 60 seeds, 240 runs of the
 # first 700 s of case 1, so the rate is that of the runs, not of the workers' start (the
-# 12-run example spends most of its 4 s starting the Dask cluster). Run it with --no-analysis:
+# 12-run example spends most of its 4-5 s starting the Dask cluster); 12 seeds per task, so
+# each task's fixed cost (code check, seas, row file) is shared. Run it with --no-analysis:
 #   scripts/campaign.sh campaigns/throughput.yaml --workers 2 --out DIR --no-analysis
 name: throughput
 cases:
@@ -13,4 +14,4 @@ seas:
      wind_direction_deg: 100, current_speed: 0.7, current_direction_deg: 200}
 uncertainty: [0.0]
 faults: [[]]
-batch_size: 3
+batch_size: 12                 # runs per task (one run_core batch)
