@@ -576,7 +576,6 @@ def test_code_version_is_the_suites_code_only(tmp_path, monkeypatch):
     assert provenance.code_version() != before
 
 
-
 def test_every_committed_campaign_file_loads_with_its_stated_size():
     """campaigns/*.yaml parse; the throughput probe is the example's runs with 60 seeds."""
     from dps_studies.campaign import expand
