@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Benchmarks (never run by the tests), each comparison side by side in one run.
-#   scripts/bench.sh [--quick | --full]   (--help: bench/bench_args.py)
+#   scripts/bench.sh [--quick | --full | --studies]   (--help: bench/bench_args.py)
 #   scripts/bench.sh --soak [bench/soak.py options]   (only the soak, niced; hours)
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -24,14 +24,25 @@ DPS_SETUP_QUIET=1 "$here/setup.sh"
 . "$here/env.sh"
 cd "$DPS_REPO"
 mkdir -p runs/bench
-log="runs/bench/$(date +%Y%m%d-%H%M%S).txt"
+stamp="$(date +%Y%m%d-%H%M%S)"
+log="runs/bench/$stamp.txt"
 # Nodes run with PYTHONOPTIMIZE=1 as in scripts/run_case.sh (skips the generated message
 # classes' per-field debug checks); the floor gets the same interpreter setting.
 export PYTHONOPTIMIZE=1
 if [ "$soak" = 1 ]; then
-  log="runs/bench/soak_$(date +%Y%m%d-%H%M%S).txt"
+  log="runs/bench/soak_$stamp.txt"
   nice -n 10 python bench/soak.py "$@" 2>&1 | tee "$log"
   echo "bench.sh: soak results kept in $log"
+  exit 0
+fi
+studies() {  # the studies' outputs stay in runs/bench/studies_<stamp>/
+  echo "== studies from nothing vs their goals (bench/bench_studies.py)"
+  python bench/bench_studies.py --out "runs/bench/studies_$stamp"
+}
+if [ "$mode" = studies ]; then
+  log="runs/bench/studies_$stamp.txt"
+  studies 2>&1 | tee "$log"
+  echo "bench.sh: results kept in $log"
   exit 0
 fi
 {
@@ -51,5 +62,6 @@ fi
   python bench/bench_alloc.py --steps "$alloc_steps"
   echo; echo "== live view cost (bench/bench_live.py --steps $live_steps --paced-steps $live_paced)"
   python bench/bench_live.py --steps "$live_steps" --paced-steps "$live_paced"
+  echo; studies
 } 2>&1 | tee "$log"
 echo "bench.sh: results kept in $log"

@@ -54,3 +54,16 @@ def test_loop_bench_runs_every_variant():
 ])
 def test_core_benches_run(script, args):
     assert _bench(script, *args)
+
+
+def test_studies_bench_runs_each_study_from_nothing(tmp_path):
+    """bench_studies on small settings: one row per study, each read from what it wrote."""
+    out = tmp_path / "studies"
+    (row,) = _bench("bench_studies.py", "--seeds", "2", "--steps", "300", "--step-deg", "90",
+                    "--campaign", "campaigns/example.yaml", "--out", str(out))
+    results, level3, campaign = row["rows"]
+    assert results["met"] is None and (out / "results" / "results.md").is_file()
+    assert level3["met"] is None and level3["runs"] >= 4 and level3["run_wall_s"] > 0
+    assert campaign["runs"] == 12 and campaign["runs_per_min"] > 0
+    assert campaign["met"] == (campaign["runs_per_min"] >= 1000)
+    assert all(r["wall_s"] > 0 and r["cpu_s"] > 0 for r in row["rows"])
