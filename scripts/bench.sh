@@ -35,9 +35,9 @@ if [ "$soak" = 1 ]; then
   echo "bench.sh: soak results kept in $log"
   exit 0
 fi
-studies() {  # the studies' outputs stay in runs/bench/studies_<stamp>/
+studies() {  # as a user runs them (no -O); their outputs stay in runs/bench/studies_<stamp>/
   echo "== studies from nothing vs their goals (bench/bench_studies.py)"
-  python bench/bench_studies.py --out "runs/bench/studies_$stamp"
+  env -u PYTHONOPTIMIZE python bench/bench_studies.py --out "runs/bench/studies_$stamp"
 }
 if [ "$mode" = studies ]; then
   log="runs/bench/studies_$stamp.txt"

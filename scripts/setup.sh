@@ -3,7 +3,8 @@
 #   1. system tools (cmake, g++, make; apt-get when root),
 #   2. .venv/ with Python 3.11 and every Python package pinned in requirements.lock,
 #   3. the one repair of the ROS wheels' CMake export files,
-#   4. colcon build of ros2_ws/ (dps_msgs, dps_sim, dps_control, dps_tools),
+#   4. colcon build of ros2_ws/ (dps_msgs, dps_sim, dps_control, dps_tools), and the -O
+#      bytecode (*.opt-1.pyc) of .venv and the install, which run_case.sh's nodes read,
 #   5. the live-view test client's npm packages (tests/live_client, when node/npm exist),
 #   6. headless Chromium for the report page's browser test (apt-get chromium when root).
 # Each step records a stamp; a second run with nothing changed redoes nothing and says so.
@@ -120,6 +121,18 @@ if [ "$(cat "$WS/install/.dps-src" 2>/dev/null)" != "$SRC_HASH" ] || [ ! -f "$WS
   echo "$SRC_HASH" > "$WS/install/.dps-src"
 else
   say "ros2_ws: up to date (sources unchanged), nothing rebuilt"
+fi
+# scripts/run_case.sh and bench.sh run Python with -O (PYTHONOPTIMIZE=1), which reads only
+# *.opt-1.pyc: pip does not write them, and with PYTHONDONTWRITEBYTECODE set (as on these
+# machines) Python never does, so every node recompiled rclpy, numba, scipy, ... from source
+# at each start (about 2 s more CPU per process). Written once per install (about 15 s).
+if [ "$(cat "$WS/install/.dps-bytecode-O" 2>/dev/null)" != "$SRC_HASH" ]; then
+  say "writing the -O bytecode of .venv and ros2_ws/install (for run_case.sh's nodes)"
+  PURELIB=$("$VENV/bin/python" -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")
+  run_step bytecode-O "$VENV/bin/python" -O -m compileall -q -j 0 "$PURELIB" "$WS/install"
+  echo "$SRC_HASH" > "$WS/install/.dps-bytecode-O"
+else
+  say "-O bytecode: up to date"
 fi
 # --- 6. the live-view test client (Node.js; tests/test_live.py) ------------------------------
 # Foxglove's own client library from the npm registry, pinned in its package-lock.json.

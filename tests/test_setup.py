@@ -3,8 +3,11 @@
 A second run of the bootstrap changes nothing and says so; a bad environment gives one line
 naming the failed step; the node launcher names a missing executable.
 """
+import importlib.util
 import os
 import subprocess
+import sysconfig
+from pathlib import Path
 
 from rosutil import REPO
 
@@ -24,6 +27,14 @@ def test_second_setup_run_reinstalls_and_rebuilds_nothing():
     assert "already applied" in res.stdout
     assert "nothing rebuilt" in res.stdout
     assert "installing" not in res.stdout and "building" not in res.stdout
+    assert "-O bytecode: up to date" in res.stdout and "writing" not in res.stdout
+    # run_case.sh's nodes run with -O: they find their libraries' and packages' -O bytecode
+    purelib = Path(sysconfig.get_paths()["purelib"])
+    install = REPO / "ros2_ws" / "install" / "dps_loop" / "lib" / "python3.11" / "site-packages"
+    for source in (purelib / "rclpy" / "__init__.py", purelib / "numba" / "__init__.py",
+                   install / "dps_loop" / "core.py"):
+        cached = importlib.util.cache_from_source(str(source), optimization=1)
+        assert os.path.isfile(cached), cached
 
 
 def test_missing_python_311_is_one_line_naming_the_step(tmp_path):
