@@ -5,9 +5,9 @@ directions or rows): ``scripts/results.sh --seeds S --cases '1 2' --jobs 2 --no-
 ``scripts/capability.sh --level3`` on the ``--step-deg`` grid with RAFC on 2 workers, and
 ``scripts/campaign.sh FILE --workers 2 --no-analysis`` for each ``--campaign`` file (the
 12-run example and the 240-run throughput probe by default). Reports each command's wall
-time and the CPU time of its processes, Level 3's time inside its runs and each campaign's
-runs per minute (from the throughput.json it writes), beside the goals (results.sh and
-Level 3 <= 60 s, a campaign >= 1,000 runs/min). Prints a table and one line
+time and the CPU time of its processes, the wall time of Level 3's search (its level3.json)
+and each campaign's runs per minute (the throughput.json it writes), beside the goals
+(results.sh and Level 3 <= 60 s, a campaign >= 1,000 runs/min). Prints a table and one line
 ``BENCH_JSON {...}``; the outputs stay in ``--out`` (default: a temporary directory).
 
 usage: python bench/bench_studies.py [--seeds S] [--step-deg D] [--steps N]
@@ -62,7 +62,7 @@ def studies(out, seeds, step_deg, steps, campaigns):
                                "--controller", "rafc", "--workers", "2", "--out", str(level3)])
     cost = json.loads((level3 / "level3.json").read_text())["cost"]
     rows.append({"what": f"Level 3, {step_deg} deg grid, rafc, 2 workers", "wall_s": wall,
-                 "cpu_s": cpu, "runs": cost["runs"], "run_wall_s": cost["run_wall_s"],
+                 "cpu_s": cpu, "runs": cost["runs"], "run_wall_s": cost["wall_s"],
                  "goal": f"<= {GOAL_LEVEL3_S:g} s",
                  "met": wall <= GOAL_LEVEL3_S if str(step_deg) == "10" else None})
     for f in campaigns:
@@ -84,7 +84,7 @@ def _row_text(r):
     if "runs_per_min" in r:
         inside = f"{r['runs_per_min']:.0f} runs/min ({r['run_wall_s']:.1f} s)"
     elif "run_wall_s" in r:
-        inside = f"{r['runs']} runs in {r['run_wall_s']:.1f} s"
+        inside = f"{r['runs']} runs in {r['run_wall_s']:.1f} s wall"
     met = {True: "yes", False: "no", None: "-"}[r["met"]]
     return (f"{r['what']:<52} {r['wall_s']:>7.1f} {r['cpu_s']:>7.1f}  {inside:<26} "
             f"{r['goal']:<20} {met}")
