@@ -6,7 +6,10 @@ and PID; the same loop stepped object by object (``engine="steps"``, as the ROS 
 it); case 3 with thrusters, allocation and the wave-filtering observer; a full case 1
 (87,000 steps) once; and, as the floor of what remains, the plant step alone (with and
 without the environment) and the controller update alone, each called from Python once per
-step. The goals of the compiled-engine issue are printed beside the figures (paper loop
+step. A loop's figure is its cost per step without the run's fixed setup (the time of a
+run of n steps less that of a run of 1 step, over n - 1); the setup of a run and the full
+case 1 all included are rows of their own. The goals of the compiled-engine issue are
+printed beside the figures (paper loop
 <= 10 us/step for one vessel, <= 2 us per vessel-step in a batch of 64, thrusters +
 observer <= 30 us/step). Each figure is the fastest of ``--repeat`` runs; wall and process
 CPU time both reported. Prints a table and one line ``BENCH_JSON {...}``.
@@ -45,12 +48,24 @@ def best_of(fn, repeat):
 
 
 def loop_us(controller, batch, n, repeat, sc=None, engine="auto"):
-    """Time a closed loop (default case 1): (wall, cpu) us per vessel-step, n steps x batch."""
+    """Time a closed loop (default case 1): (wall, cpu) us per vessel-step, n steps x batch.
+
+    The per-step cost without the run's fixed setup (configs validated, seas realised,
+    gains laid out): (T(n steps) - T(1 step)) / (n - 1), each the fastest of `repeat`.
+    """
     sc = scenario(1) if sc is None else sc
     seeds = list(range(batch))
     run_core(sc, controller, seeds, n_steps=20, engine=engine)        # warm-up
     w, c = best_of(lambda: run_core(sc, controller, seeds, n_steps=n, engine=engine), repeat)
-    return 1e6 * w / n / batch, 1e6 * c / n / batch
+    w1, c1 = setup_s(sc, controller, seeds, repeat, engine)
+    per = 1e6 / max(n - 1, 1) / batch
+    return (w - w1) * per, (c - c1) * per
+
+
+def setup_s(sc, controller, seeds, repeat, engine="auto"):
+    """(wall, cpu) s of a run of one step: the run's fixed setup, fastest of `repeat`."""
+    return best_of(lambda: run_core(sc, controller, seeds, n_steps=1, engine=engine),
+                   max(repeat, 5))
 
 
 def full_case1_s():
@@ -104,8 +119,12 @@ def main(argv=None):
     print(f"{'what':<36} {'wall us':>9} {'cpu us':>9}")
     for k, (w, c) in rows.items():
         print(f"{k:<36} {w:9.1f} {c:9.1f}")
+    set_w, set_c = setup_s(scenario(1), "rafc", [0], args.repeat)
+    print(f"{'run setup, rafc, 1 vessel, ms':<36} {1e3 * set_w:9.2f} {1e3 * set_c:9.2f}")
     full_w, full_c = full_case1_s()
     print(f"{'full case 1, rafc (87,000 steps), s':<36} {full_w:9.2f} {full_c:9.2f}")
+    print(f"{'  the same per step, all included, us':<36} {full_w / 87e-3:9.1f} "
+          f"{full_c / 87e-3:9.1f}")
     single = rows["loop rafc, 1 vessel"][0]
     batch = rows[f"loop rafc, batch {args.batch}, per vessel"][0]
     observed = rows["case 3 + observer, rafc, 1 vessel"][0]
@@ -120,6 +139,7 @@ def main(argv=None):
               "wall_us": {k: v[0] for k, v in rows.items()},
               "cpu_us": {k: v[1] for k, v in rows.items()},
               "full_case1_s": {"wall": full_w, "cpu": full_c},
+              "setup_ms": {"wall": 1e3 * set_w, "cpu": 1e3 * set_c},
               "goal_single_us": GOAL_SINGLE_US, "goal_batch_us": GOAL_BATCH_US,
               "goal_observer_us": GOAL_OBSERVER_US,
               "load_average_1min": os.getloadavg()[0]}

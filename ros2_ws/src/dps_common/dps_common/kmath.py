@@ -3,11 +3,13 @@
 Compiled with dps_common.jit (interpreted under DPS_NO_JIT=1: the same operations, so the
 same bits). The one place of the rules the kernels share:
 
-- ``sincos(x)``: (sin x, cos x), rad. Cody-Waite reduction by pi/2 in three parts, then the
-  Taylor polynomials of sin and cos on [-pi/4, pi/4] to degree 17/18 (truncation below
-  1e-19), in plain IEEE multiply-adds: within about 1 ulp of libm, the same in every
-  caller, and an elementwise loop of it (``sincos_into``) vectorises (libm's sin does not,
-  and costs 20-70 times more here). Beyond |x| = REDUCE_LIMIT the reduction would lose
+- ``sincos(x)``: (sin x, cos x), rad. Cody-Waite reduction by pi/2 in three parts, then
+  polynomials of degree 13 (sin) and 14 (cos) on [-pi/4, pi/4]: the Taylor series
+  economized (Chebyshev) on z = r^2 in [0, 5/8], truncation below 2e-17 of the value
+  (``economize``, exact in rationals at import), in plain IEEE multiply-adds: within 1 ulp
+  of the exact value on [-pi/4, pi/4] and 2 ulp of libm beyond, the same in every caller,
+  and an elementwise loop of it (``sincos_into``) vectorises (libm's sin does not, and
+  costs 20-70 times more here). Beyond |x| = REDUCE_LIMIT the reduction would lose
   accuracy and libm's math.sin/cos are used.
 - ``wrap(a)``: angle to (-pi, pi], values inside returned as they are (dps_common.marine's
   wrap_angle is this rule).
@@ -20,7 +22,7 @@ from fractions import Fraction
 
 from dps_common.jit import njit
 
-__all__ = ["sincos", "sincos_into", "wrap", "sat", "at_limit", "REDUCE_LIMIT"]
+__all__ = ["sincos", "sincos_into", "wrap", "sat", "at_limit", "economize", "REDUCE_LIMIT"]
 
 # pi to 64 digits: the parts of pi/2 are cut from it exactly (fractions), 33 + 33 bits + rest
 _PI = Fraction("3.141592653589793238462643383279502884197169399375105820974944592")
@@ -43,13 +45,45 @@ TWO_PI = float(2 * _PI)
 #: |x| up to which n * PIO2_1 and n * PIO2_2 are exact (|n| < 2^20)
 REDUCE_LIMIT = float(2 ** 19) * math.pi
 _ROUND = 6755399441055744.0          # 1.5 * 2^52: (t + R) - R rounds t to an integer
-# 1/n! for the Taylor polynomials
-S1, S2, S3, S4 = -1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362880.0
-S5, S6, S7, S8 = (-1.0 / 39916800.0, 1.0 / 6227020800.0, -1.0 / 1307674368000.0,
-                  1.0 / 355687428096000.0)
-C2, C3, C4, C5 = 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40320.0, -1.0 / 3628800.0
-C6, C7, C8, C9 = (1.0 / 479001600.0, -1.0 / 87178291200.0, 1.0 / 20922789888000.0,
-                  -1.0 / 6402373705728000.0)
+
+
+def _shifted_chebyshev(m, z_max):
+    """Power coefficients (Fractions, ascending) of T_m(2 z / z_max - 1), m >= 0."""
+    x = [Fraction(-1), Fraction(2) / z_max]
+    prev, cur = [Fraction(1)], x
+    for _ in range(m - 1):
+        nxt = [Fraction(0)] * (len(cur) + 1)
+        for i, c in enumerate(cur):
+            nxt[i] += 2 * c * x[0]
+            nxt[i + 1] += 2 * c * x[1]
+        for i, c in enumerate(prev):
+            nxt[i] -= c
+        prev, cur = cur, nxt
+    return cur if m else prev
+
+
+def economize(series, degree, z_max):
+    """Chebyshev economization: the power series (Fractions, ascending in z) cut to `degree`.
+
+    Each term above `degree`, from the highest down, is replaced by the lower terms of the
+    shifted Chebyshev polynomial of its degree on [0, z_max]: the error added on [0, z_max]
+    is at most the sum of the removed multiples' magnitudes. Returns floats.
+    """
+    p = list(series)
+    for m in range(len(p) - 1, degree, -1):
+        t = _shifted_chebyshev(m, z_max)
+        f = p[m] / t[m]
+        p = [c - f * tc for c, tc in zip(p, t)]
+    return [float(c) for c in p[:degree + 1]]
+
+
+#: z = r^2 <= (pi/4)^2 = 0.617 < Z_MAX on the reduced interval
+Z_MAX = Fraction(5, 8)
+#: sin r = r + r z P(z), cos r = 1 - (z/2 - z^2 Q(z)): the series to z^10, economized to z^5
+S1, S2, S3, S4, S5, S6 = economize(
+    [Fraction((-1) ** (j + 1), math.factorial(2 * j + 3)) for j in range(11)], 5, Z_MAX)
+C2, C3, C4, C5, C6, C7 = economize(
+    [Fraction((-1) ** j, math.factorial(2 * j + 4)) for j in range(11)], 5, Z_MAX)
 
 
 @njit
@@ -61,12 +95,10 @@ def _reduce(x):
 
 @njit
 def _poly(r):
-    """(sin r, cos r) for |r| <= pi/4: the Taylor polynomials to degree 17 and 18."""
+    """(sin r, cos r) for |r| <= pi/4: the economized polynomials of degree 13 and 14."""
     z = r * r
-    s = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * (S6 + z * (
-        S7 + z * S8)))))))
-    c = 1.0 - (0.5 * z - z * z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * (C6 + z * (
-        C7 + z * (C8 + z * C9))))))))
+    s = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))))
+    c = 1.0 - (0.5 * z - z * z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * (C6 + z * C7))))))
     return s, c
 
 
