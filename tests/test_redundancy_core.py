@@ -237,3 +237,43 @@ def test_run_case_pair_commands_params_and_restart(tmp_path):
     assert again[-2:] == ["-p", "rejoin:=true"] and again[:-2] == [
         c for i, c in enumerate(ca) if not (c.startswith("faults:=") or
                                             (c == "-p" and ca[i + 1].startswith("faults:=")))]
+
+
+def test_lockstep_selector_gets_the_longer_deadlines_unless_the_params_file_sets_them(tmp_path):
+    """A lockstep run's selector waits LOCKSTEP_DEADLINES, realtime keeps the defaults.
+
+    And what a stall of that length does: with the realtime defaults a member silent for
+    0.38 s before its first answer is out (changeover at step 0, no fault), with the
+    lockstep deadlines it is not.
+    """
+    from types import SimpleNamespace
+
+    pytest.importorskip("rclpy")
+    from dps_control.selector import Selector, SelectorSettings
+    from dps_tools.pair import LOCKSTEP_DEADLINES, selector_command
+
+    def cmd(rate, params=None):
+        args = SimpleNamespace(observer=False, params=params, rate=rate)
+        return selector_command(lambda pkg, exe: exe, ["--ros-args"], args, False)[2]
+    lock = cmd(None)
+    assert [a for a in lock if a.endswith("_s:=2.0") or a.endswith("_s:=3.0")] == [
+        f"{k}:={v}" for k, v in LOCKSTEP_DEADLINES.items()]
+    assert not any("timeout_s" in a for a in cmd(1.0))
+    params = tmp_path / "p.yaml"
+    params.write_text("command_selector:\n  ros__parameters:\n    heartbeat_timeout_s: 0.7\n")
+    assert [a for a in cmd(None, str(params)) if "timeout_s" in a] == ["answer_timeout_s:=3.0"]
+
+    def changeovers(**deadlines):
+        s = Selector(SelectorSettings(**deadlines), -np.ones(3), np.ones(3))
+        for name in "ab":
+            s.on_heartbeat(name, 1, True, True, -1, "", 0.0)
+        s.on_state(0, 0.05)
+        s.on_heartbeat("b", 1, True, True, -1, "", 0.3)
+        s.on_answer("b", 0, np.zeros(3), "b0", 0.35)
+        s.poll(0.38)                            # a silent since t = 0 (a stalled process)
+        s.on_heartbeat("a", 1, True, True, -1, "", 0.39)
+        s.on_answer("a", 0, np.zeros(3), "a0", 0.4)
+        forwards, events = s.take()
+        return forwards, [e.event for e in events]
+    assert changeovers() == (["b0"], ["start", "standby_ready", "changeover"])
+    assert changeovers(**LOCKSTEP_DEADLINES) == (["a0"], ["start", "standby_ready"])

@@ -12,6 +12,12 @@ SIGKILL) is named with its exit status and the simulated time and started again 
 ``rejoin:=true`` and without its crash fault, at most MAX_RESTARTS times; it takes the
 online member's state and becomes the standby. Only when no member is left does the run
 fail. (In a composed run the members share one process: nothing to restart.)
+
+In lockstep the plant waits for every answer, so the selector's wall-time deadlines decide
+how soon a silent member is noticed, not at which step: ``selector_command`` gives a
+lockstep run LOCKSTEP_DEADLINES instead of the realtime defaults (0.3 s heartbeat, 0.5 s
+answer), so that a process of a loaded host that stalls (0.38 s at the first step, seen on
+the 2-core VM) changes nothing; a --params file that sets them for command_selector wins.
 """
 from pathlib import Path
 
@@ -20,12 +26,15 @@ from dps_common import yamlio
 from dps_common.faults import PAIR, controller_faults, format_fault
 from dps_common.topics import THRUST_ALLOCATION, pair_namespace
 
-__all__ = ["MEMBERS", "MAX_RESTARTS", "pair_commands", "pair_params", "restart_command",
-           "PairWatch"]
+__all__ = ["MEMBERS", "MAX_RESTARTS", "LOCKSTEP_DEADLINES", "pair_commands", "pair_params",
+           "selector_command", "restart_command", "PairWatch"]
 
 #: run_case labels of the members, by pair name
 MEMBERS = {name: pair_namespace(name) for name in PAIR}
 MAX_RESTARTS = 3
+#: the command selector's deadlines in a lockstep run (s of wall time; see above)
+LOCKSTEP_DEADLINES = {"heartbeat_timeout_s": 2.0, "answer_timeout_s": 3.0}
+SELECTOR = "command_selector"
 
 
 def pair_params(params, node, out):
@@ -71,11 +80,23 @@ def pair_commands(cmd, node, args, faults, out):
 
 
 def selector_command(executable, ros, args, lean):
-    """(label, node name, command) of the command selector."""
-    return ("selector", "command_selector",
-            [executable("dps_control", "command_selector"), *ros,
+    """(label, node name, command) of the command selector (lockstep: LOCKSTEP_DEADLINES)."""
+    deadlines = [] if args.rate else [
+        a for k, v in LOCKSTEP_DEADLINES.items() if not _file_sets(args.params, SELECTOR, k)
+        for a in ("-p", f"{k}:={v}")]
+    return ("selector", SELECTOR,
+            [executable("dps_control", SELECTOR), *ros,
              *(["-r", "state:=state_estimate"] if args.observer else []),
-             *(["-p", "wrench_every:=0"] if lean else [])])
+             *(["-p", "wrench_every:=0"] if lean else []), *deadlines])
+
+
+def _file_sets(params, node, key):
+    """Whether the --params file (or None) sets parameter ``key`` of ``node``."""
+    if not params:
+        return False
+    data = yaml.safe_load(Path(params).read_text()) or {}
+    return any(str(k).lstrip("/") == node and key in ((v or {}).get("ros__parameters") or {})
+               for k, v in data.items())
 
 
 def restart_command(cmd):
