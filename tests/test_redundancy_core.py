@@ -256,12 +256,13 @@ def test_lockstep_selector_gets_the_longer_deadlines_unless_the_params_file_sets
         args = SimpleNamespace(observer=False, params=params, rate=rate)
         return selector_command(lambda pkg, exe: exe, ["--ros-args"], args, False)[2]
     lock = cmd(None)
-    assert [a for a in lock if a.endswith("_s:=2.0") or a.endswith("_s:=3.0")] == [
+    assert [a for a in lock if "timeout_s:=" in a] == [
         f"{k}:={v}" for k, v in LOCKSTEP_DEADLINES.items()]
     assert not any("timeout_s" in a for a in cmd(1.0))
     params = tmp_path / "p.yaml"
     params.write_text("command_selector:\n  ros__parameters:\n    heartbeat_timeout_s: 0.7\n")
-    assert [a for a in cmd(None, str(params)) if "timeout_s" in a] == ["answer_timeout_s:=3.0"]
+    assert [a for a in cmd(None, str(params)) if "timeout_s" in a] == [
+        f"answer_timeout_s:={LOCKSTEP_DEADLINES['answer_timeout_s']}"]
 
     def changeovers(**deadlines):
         s = Selector(SelectorSettings(**deadlines), -np.ones(3), np.ones(3))
@@ -277,3 +278,44 @@ def test_lockstep_selector_gets_the_longer_deadlines_unless_the_params_file_sets
         return forwards, [e.event for e in events]
     assert changeovers() == (["b0"], ["start", "standby_ready", "changeover"])
     assert changeovers(**LOCKSTEP_DEADLINES) == (["a0"], ["start", "standby_ready"])
+
+
+def test_pair_watch_restarts_a_crashed_member_once_the_selector_said_it_is_out(monkeypatch):
+    """The restart waits for a changeover or standby_lost naming the member after its exit.
+
+    Else the new incarnation's first heartbeat could reach the selector before its
+    heartbeat deadline and make the changeover's reason `restarted`; NOTICE_WAIT_S bounds
+    the wait.
+    """
+    from types import SimpleNamespace
+
+    from dps_tools import pair as P
+
+    class Proc:
+        def __init__(self, code=None):
+            self.returncode = code
+
+        def poll(self):
+            return self.returncode
+    started, said = [], []
+
+    def sup():
+        return SimpleNamespace(
+            procs=[("controller_a", ["/controller_a/rafc_node"], Proc(-9), "a.log"),
+                   ("controller_b", ["/controller_b/rafc_node"], Proc(), "b.log")],
+            sim_t=75.0, commands={"controller_a": ["x", "-p", "faults:=['crash']"]},
+            _start=lambda label, names, cmd, append: started.append((label, cmd)))
+    w = P.PairWatch(sup(), said.append)
+    w.on_status(SimpleNamespace(event="changeover", subject="a"))   # before the exit
+    assert w.check() is None and not started and w.pending("controller_a")
+    w.on_status(SimpleNamespace(event="standby_ready", subject="a"))
+    w.on_status(SimpleNamespace(event="changeover", subject="b"))
+    assert w.check() is None and not started
+    w.on_status(SimpleNamespace(event="changeover", subject="a"))
+    assert w.check() is None
+    assert started == [("controller_a", ["x", "-p", "rejoin:=true"])]
+    assert not w.pending("controller_a") and "controller_a exited (signal 9)" in said[-1]
+    monkeypatch.setattr(P, "NOTICE_WAIT_S", 0.0)
+    started.clear()
+    w = P.PairWatch(sup(), said.append)
+    assert w.check() is None and len(started) == 1       # no notice: restarted after the wait

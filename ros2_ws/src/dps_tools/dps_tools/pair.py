@@ -9,16 +9,22 @@ namespaced names, which ROS matches exactly).
 
 ``PairWatch`` keeps the pair up during the run: a member whose process ends (a crash, a
 SIGKILL) is named with its exit status and the simulated time and started again with
-``rejoin:=true`` and without its crash fault, at most MAX_RESTARTS times; it takes the
-online member's state and becomes the standby. Only when no member is left does the run
-fail. (In a composed run the members share one process: nothing to restart.)
+``rejoin:=true`` and without its crash fault, at most MAX_RESTARTS times, once the selector
+has said it is out; it takes the online member's state and becomes the standby. Only when
+no member is left does the run fail. (In a composed run the members share one process:
+nothing to restart.)
 
 In lockstep the plant waits for every answer, so the selector's wall-time deadlines decide
 how soon a silent member is noticed, not at which step: ``selector_command`` gives a
 lockstep run LOCKSTEP_DEADLINES instead of the realtime defaults (0.3 s heartbeat, 0.5 s
 answer), so that a process of a loaded host that stalls (0.38 s at the first step, seen on
-the 2-core VM) changes nothing; a --params file that sets them for command_selector wins.
+the 2-core VM) changes nothing; PairWatch restarts a crashed member only after the
+selector said it is out, so its new incarnation (whose first heartbeat came 1.0-1.8 s
+after the kill there) cannot be seen first. A --params file that sets them for
+command_selector wins.
 """
+import math
+import time
 from pathlib import Path
 
 import yaml
@@ -35,6 +41,8 @@ MAX_RESTARTS = 3
 #: the command selector's deadlines in a lockstep run (s of wall time; see above)
 LOCKSTEP_DEADLINES = {"heartbeat_timeout_s": 2.0, "answer_timeout_s": 3.0}
 SELECTOR = "command_selector"
+#: wall s after a member's exit to restart it even if the selector said nothing of it
+NOTICE_WAIT_S = 10.0
 
 
 def pair_params(params, node, out):
@@ -114,12 +122,29 @@ def restart_command(cmd):
 
 
 class PairWatch:
-    """Restart a pair member whose process ended (see the module docstring)."""
+    """Restart a pair member whose process ended (see the module docstring).
+
+    A member is restarted once the selector has said it is out (a selector/status
+    ``changeover`` or ``standby_lost`` naming it, after its exit; ``on_status``), at the
+    latest NOTICE_WAIT_S after the exit: a restarted incarnation's first heartbeat would
+    otherwise race the selector's heartbeat deadline and decide the changeover's reason.
+    """
 
     def __init__(self, sup, say):
         self.sup, self.say = sup, say
         self.restarts = {label: 0 for label in MEMBERS.values()}
         self.out = set()          # members given up on
+        self.ended = {}           # label -> (monotonic s of the exit seen, what to say)
+        self.said_out = {}        # label -> monotonic s of the selector's last notice
+
+    def on_status(self, msg):
+        """Take a selector/status message (dps_msgs/SelectorStatus)."""
+        if msg.event in ("changeover", "standby_lost") and msg.subject in MEMBERS:
+            self.said_out[MEMBERS[msg.subject]] = time.monotonic()
+
+    def pending(self, label):
+        """Whether member ``label`` ended and is not to be counted as lost (given up, waiting)."""
+        return label in self.out or label in self.ended
 
     def check(self):
         """Handle ended members; return the entry of the last one when none is left."""
@@ -134,12 +159,19 @@ class PairWatch:
             text = f"{label} exited ({status}) at t = {self.sup.sim_t:.1f} s"
             if not others:
                 self.out.add(label)
+                self.ended.pop(label, None)
                 return label, names, code, log
             if self.restarts[label] >= MAX_RESTARTS:
                 self.out.add(label)
+                self.ended.pop(label, None)
                 self.say(f"{text}; restarted {MAX_RESTARTS} times already: the pair goes "
                          f"on with one controller")
                 continue
+            at, text = self.ended.setdefault(label, (time.monotonic(), text))
+            if self.said_out.get(label, -math.inf) < at and time.monotonic() - at < \
+                    NOTICE_WAIT_S:
+                continue              # the selector has not yet said it is out
+            del self.ended[label]
             self.restarts[label] += 1
             self.say(f"{text}; the pair goes on; restarting it (it takes the online "
                      f"controller's state, then stands by)")

@@ -35,11 +35,12 @@ from dps_common.cli import UsageError, command_line, positive_number, repo_dir
 from dps_common.faults import after_end, format_fault
 from dps_common.sensing import SENSORS
 from dps_common.thrusters import load_layout
-from dps_common.topics import ODOM, SUITE_TOPICS, WRENCH
+from dps_common.topics import ODOM, SELECTOR_STATUS, SUITE_TOPICS, WRENCH, subscription_qos
 from dps_control.controllers import CONTROLLERS
 from dps_control.paths import case_duration
 from dps_eval import score
 from dps_loop.scenario import scenario
+from dps_msgs.msg import SelectorStatus
 from dps_tools.pair import PairWatch, pair_commands, selector_command
 
 from dps_tools import live, run_record
@@ -427,6 +428,9 @@ class Supervisor:
         def on_clock(msg):
             self.sim_t = stamps.seconds(msg.clock.sec, msg.clock.nanosec)
         self.ros.create_subscription(Clock, "/clock", on_clock, qos)
+        if self.pair is not None:           # the selector's word on the members
+            self.ros.create_subscription(SelectorStatus, "/" + SELECTOR_STATUS,
+                                         self.pair.on_status, subscription_qos())
         from rclpy.executors import SingleThreadedExecutor
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.ros)
@@ -465,7 +469,7 @@ class Supervisor:
         A pair member the PairWatch gave up on (with the other one running) is not counted.
         """
         for label, node_names, proc, log in self.procs:
-            if self.pair is not None and label in self.pair.out:
+            if self.pair is not None and self.pair.pending(label):
                 continue
             if proc.poll() is not None:
                 return label, node_names, proc.returncode, log
