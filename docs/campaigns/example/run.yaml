@@ -1,8 +1,8 @@
 command: scripts/campaign.sh campaigns/example.yaml --workers 2 --out docs/campaigns/example
-date: '2026-12-22T11:10:09Z'
+date: '2026-12-22T13:42:32Z'
 machine: AMD EPYC, 2 logical cores, Linux 6.18.44-fc-v5701, Python 3.11.7, numpy 2.4.6, scipy 1.17.1
 git:
-  commit: 9bb95d03fd63a5fd7ad2449d841e447b4861bf32
+  commit: cda6731f4058ea33215b88d4ebe8107b075e7f73
   dirty: false
 versions:
   python: 3.11.7

@@ -1,8 +1,8 @@
 command: scripts/campaign.sh campaigns/throughput.yaml --workers 2 --out docs/campaigns/throughput --no-analysis
-date: '2026-12-22T11:11:48Z'
+date: '2026-12-22T13:42:40Z'
 machine: AMD EPYC, 2 logical cores, Linux 6.18.44-fc-v5701, Python 3.11.7, numpy 2.4.6, scipy 1.17.1
 git:
-  commit: 73b5323735d379bae0cad482172415a17b71fd8c
+  commit: cda6731f4058ea33215b88d4ebe8107b075e7f73
   dirty: false
 versions:
   python: 3.11.7
