@@ -10,8 +10,9 @@ step. A loop's figure is its cost per step without the run's fixed setup (the ti
 run of n steps less that of a run of 1 step, over n - 1); the setup of a run and the full
 case 1 all included are rows of their own. The goals of the compiled-engine issue are
 printed beside the figures (paper loop <= 10 us/step for one vessel, <= 2 us per
-vessel-step in a batch of 64, thrusters + observer <= 30 us/step). Each figure is the fastest of ``--repeat`` runs; wall and process
-CPU time both reported. Prints a table and one line ``BENCH_JSON {...}``.
+vessel-step in a batch of 64, thrusters + observer <= 30 us/step). Each figure is the
+fastest of ``--repeat`` runs; wall and process CPU time both reported. Prints a table and
+one line ``BENCH_JSON {...}``.
 
 usage: python bench/bench_core.py [--steps N] [--batch B] [--repeat R]
 """
