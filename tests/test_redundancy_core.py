@@ -252,9 +252,10 @@ def test_lockstep_selector_gets_the_longer_deadlines_unless_the_params_file_sets
     from dps_control.selector import Selector, SelectorSettings
     from dps_tools.pair import LOCKSTEP_DEADLINES, selector_command
 
-    def cmd(rate, params=None):
+    def cmd(rate, params=None):          # run_case's ROS arguments hold the --params file
         args = SimpleNamespace(observer=False, params=params, rate=rate)
-        return selector_command(lambda pkg, exe: exe, ["--ros-args"], args, False)[2]
+        ros = ["--ros-args", *(["--params-file", params] if params else [])]
+        return selector_command(lambda pkg, exe: exe, ros, args, False)[2]
     lock = cmd(None)
     assert [a for a in lock if "timeout_s:=" in a] == [
         f"{k}:={v}" for k, v in LOCKSTEP_DEADLINES.items()]
@@ -263,6 +264,9 @@ def test_lockstep_selector_gets_the_longer_deadlines_unless_the_params_file_sets
     params.write_text("command_selector:\n  ros__parameters:\n    heartbeat_timeout_s: 0.7\n")
     assert [a for a in cmd(None, str(params)) if "timeout_s" in a] == [
         f"answer_timeout_s:={LOCKSTEP_DEADLINES['answer_timeout_s']}"]
+    params.write_text("/**:\n  ros__parameters:\n    answer_timeout_s: 4.0\n")
+    assert [a for a in cmd(None, str(params)) if "timeout_s" in a] == [
+        f"heartbeat_timeout_s:={LOCKSTEP_DEADLINES['heartbeat_timeout_s']}"]
 
     def changeovers(**deadlines):
         s = Selector(SelectorSettings(**deadlines), -np.ones(3), np.ones(3))

@@ -16,9 +16,9 @@ case 1 and case 2, each with the reference model and with the paper's raw waypoi
 then writes DIR/results.md with the date, machine, command, git commit, dirty flag and
 package versions, and the per-job tables and figures in DIR/results/. Finished simulations
 of unchanged (committed) sources are kept in the cache, so an interrupted run resumes. The
-full paths with --seeds 5 --jobs 2 took 57-63 s (60-66 s with the setup check) on the idle
-2-core AMD EPYC VM (2026-12-22, compiled engine; docs/speed.md). Bad arguments: one line,
-exit 2."""
+full paths with --seeds 5 --jobs 2 took 54 s, setup check included, on the idle 2-core AMD
+EPYC VM (2026-12-22, compiled engine; scripts/bench.sh --studies, docs/speed.md). Bad
+arguments: one line, exit 2."""
 
 
 def build_parser(prog="results"):

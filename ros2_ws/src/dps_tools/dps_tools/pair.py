@@ -20,8 +20,8 @@ lockstep run LOCKSTEP_DEADLINES instead of the realtime defaults (0.3 s heartbea
 answer), so that a process of a loaded host that stalls (0.38 s at the first step, seen on
 the 2-core VM) changes nothing; PairWatch restarts a crashed member only after the
 selector said it is out, so its new incarnation (whose first heartbeat came 1.0-1.8 s
-after the kill there) cannot be seen first. A --params file that sets them for
-command_selector wins.
+after the kill there) cannot be seen first. A deadline the run's ROS arguments give the
+selector (-p, a --params file section that applies to it) wins.
 """
 import math
 import time
@@ -30,6 +30,7 @@ from pathlib import Path
 import yaml
 from dps_common import yamlio
 from dps_common.faults import PAIR, controller_faults, format_fault
+from dps_common.overrides import origins
 from dps_common.topics import THRUST_ALLOCATION, pair_namespace
 
 __all__ = ["MEMBERS", "MAX_RESTARTS", "LOCKSTEP_DEADLINES", "pair_commands", "pair_params",
@@ -88,23 +89,18 @@ def pair_commands(cmd, node, args, faults, out):
 
 
 def selector_command(executable, ros, args, lean):
-    """(label, node name, command) of the command selector (lockstep: LOCKSTEP_DEADLINES)."""
-    deadlines = [] if args.rate else [
-        a for k, v in LOCKSTEP_DEADLINES.items() if not _file_sets(args.params, SELECTOR, k)
-        for a in ("-p", f"{k}:={v}")]
-    return ("selector", SELECTOR,
-            [executable("dps_control", SELECTOR), *ros,
-             *(["-r", "state:=state_estimate"] if args.observer else []),
-             *(["-p", "wrench_every:=0"] if lean else []), *deadlines])
+    """(label, node name, command) of the command selector (lockstep: LOCKSTEP_DEADLINES).
 
-
-def _file_sets(params, node, key):
-    """Whether the --params file (or None) sets parameter ``key`` of ``node``."""
-    if not params:
-        return False
-    data = yaml.safe_load(Path(params).read_text()) or {}
-    return any(str(k).lstrip("/") == node and key in ((v or {}).get("ros__parameters") or {})
-               for k, v in data.items())
+    A deadline the run's own ROS arguments already give the selector (a -p rule, a section
+    of a --params file that applies to it) is left as given.
+    """
+    cmd = [executable("dps_control", SELECTOR), *ros,
+           *(["-r", "state:=state_estimate"] if args.observer else []),
+           *(["-p", "wrench_every:=0"] if lean else [])]
+    given, _ = origins(cmd, SELECTOR)
+    deadlines = [] if args.rate else [a for k, v in LOCKSTEP_DEADLINES.items()
+                                      if k not in given for a in ("-p", f"{k}:={v}")]
+    return "selector", SELECTOR, cmd + deadlines
 
 
 def restart_command(cmd):
