@@ -1,14 +1,16 @@
 """The redundant controller pair over DDS: bumpless changeover and rejoin, bit for bit.
 
 controller_a, controller_b (rafc_node in their namespaces), command_selector, waypoint_node
-and plant_node in lockstep on case 1's seas. The test SIGKILLs a controller when the step
-it observes reaches k (the kill's exact step is up to the machine; the lockstep protocol
-makes the trajectory independent of it, as long as the selector forwards the standby's
-answer of the step) and compares every recorded state with the in-memory core run of the
-same scenario and seed, which is the run of one controller (tests/test_control_node.py shows
-the ROS loop of one controller equal to it). A broken changeover (a step answered twice or
-not at all, the standby's state not the online one's, a restarted controller starting from
-theta(0)) changes the states after the kill.
+and plant_node in lockstep on case 1's seas. The first test crashes a at a known step (the
+member's own fault ``crash``: it SIGKILLs itself on the state of step k, before answering),
+so the changeover's step is exact; the second SIGKILLs the members from outside at whatever
+point of their cycle the kill lands (the lockstep protocol makes the trajectory independent
+of it, as long as the selector forwards the standby's answer of the step). Both compare every
+recorded state with the in-memory core run of the same scenario and seed, which is the run
+of one controller (tests/test_control_node.py shows the ROS loop of one controller equal to
+it). A broken changeover (a step answered twice or not at all, the standby's state not the
+online one's, a restarted controller starting from theta(0)) changes the states after the
+kill.
 """
 import os
 import signal
@@ -106,29 +108,34 @@ def stop(procs):
     return [finish(p, grace=0) for p in procs]
 
 
-def test_killing_the_online_controller_at_step_k_changes_nothing_bit_for_bit():
+def test_a_controller_crashing_at_step_k_is_a_changeover_at_k_and_changes_nothing():
+    """Fault crash of a at time_s = 19.95 s: a dies on state 200; b's answer of 200 is used.
+
+    The step of the changeover is checked exactly: it does not depend on when the test's node
+    sees the messages (an outside kill's step does, so the second test checks only the
+    trajectory after one).
+    """
     n, k = 600, 200
     domain = fresh_domain()
     with RosClient(domain) as ros:
         watch = Watch(ros)
-        a, b = start(member("a"), domain), start(member("b"), domain)
+        a = start(member("a", "faults:=['time_s=19.95 controller=a mode=crash']"), domain)
+        b = start(member("b"), domain)
         procs = [a, b] + [start(c, domain) for c in others(n * 0.1)]
         try:
-            watch.until(lambda: watch.step >= k, procs[2:], "before the kill")
-            a.send_signal(signal.SIGKILL)
-            killed_at = watch.step
             watch.until(lambda: watch.step >= n - 1 and len(watch.states) >= n + 1,
-                        procs[2:], "after the kill")
+                        procs[2:], "the run")
             ros.spin_until(lambda: False, 1.0)
         finally:
             results = stop(procs)
-    assert a.returncode == -signal.SIGKILL
+    assert a.returncode == -signal.SIGKILL, results[0][2][-800:]
+    assert f"fault: crash at step {k}" in results[0][2]
     assert results[-1][0] == 0, results[-1][2][-800:]
     assert_equal_to_core(watch, n)
     changes = watch.changeovers()
     assert len(changes) == 1 and changes[0][:2] == ("a", "b"), changes
-    assert changes[0][2] in ("heartbeat", "missed") and changes[0][3] >= killed_at
-    assert changes[0][3] <= killed_at + 2, "changed over at the step after the kill"
+    assert changes[0][2] in ("heartbeat", "missed"), changes
+    assert changes[0][3] == k, f"changeover at step {changes[0][3]}, a crashed at {k}"
     assert not [e for e in watch.events if e.event == "diverged"]
 
 
