@@ -363,8 +363,14 @@ def test_scorer_refuses_missing_truncated_and_incomplete_bags(short_run, tmp_pat
 
 
 def test_realtime_run_case_ends_and_scores(tmp_path):
+    """A realtime run (3 s of wall time) ends, is recorded and scored.
+
+    Realtime is wall-clock paced by design: the plant starts once the loop is connected
+    (its readers and the controller's tau publisher matched), so the 3 s need only absorb
+    the rest of the discovery (a run on a loaded machine once had no tau in 1.5 s at x20).
+    """
     out = tmp_path / "rt"
-    res = _run_case(out, "--realtime", "20", "--duration", "30", "--controller", "pid",
+    res = _run_case(out, "--realtime", "10", "--duration", "30", "--controller", "pid",
                     timeout=180)
     assert res.returncode == 0, res.stderr[-1500:]
     m = json.loads((out / "metrics.json").read_text())

@@ -224,6 +224,40 @@ def test_realtime_watchdog_zeroes_tau_when_the_controller_goes_silent():
     assert err.count("watchdog:") == 1, "the watchdog warns once per episode"
 
 
+def test_realtime_start_waits_for_the_readers_and_a_tau_publisher():
+    """With wait_for_subscribers, step 0 waits for a tau publisher too (not only lockstep).
+
+    The test's reader of `state` is there from the start, its tau publisher (which never
+    publishes) only 3 s after the reader matched the plant's `state`. The plant's start is
+    read from its own log: the watchdog's warning of step 0 (no tau yet) is stamped with the
+    wall time of the start, which must come after the publisher's creation (a plant that
+    starts on its readers alone starts as soon as it sees the test's reader: 2.9 s before,
+    seen with that rule). The run must then complete.
+    """
+    import re
+    import time
+
+    from dps_msgs.msg import ControlForce, VesselState
+    domain = fresh_domain()
+    with RosClient(domain) as ros:
+        states = []
+        sub = ros.node.create_subscription(VesselState, "state", states.append, 10)
+        proc = start(_plant_cmd("mode:=realtime", "rate:=10.0", "duration_s:=2.0",
+                                "wait_for_subscribers:=1"), domain)
+        assert ros.spin_until(lambda: sub.get_publisher_count() >= 1, 120, [proc])
+        ros.spin_until(lambda: False, 3.0, [proc])      # the plant sees the reader too
+        created = time.time()
+        ros.node.create_publisher(ControlForce, "tau", 10)
+        ros.spin_until(lambda: len(states) >= 21, 120, [proc])
+        rc, out, err = finish(proc)
+    assert rc == 0 and "run complete: 20 steps" in err, err[-800:]
+    started = re.search(r"\[WARN\] \[(\d+\.\d+)\] \[plant_node\]: watchdog: tau is inf s old "
+                        r"at t = 0\.0 s", err)
+    assert started, err[-800:]
+    assert float(started.group(1)) >= created, \
+        f"started {created - float(started.group(1)):.2f} s before a tau publisher existed"
+
+
 @pytest.mark.parametrize("param, needle", [
     ("dt:=-0.1", "dt"),
     ("M:=[1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 1.0]", "M"),

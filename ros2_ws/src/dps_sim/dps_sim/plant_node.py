@@ -9,12 +9,13 @@ k has arrived; deterministic; no answer within `lockstep_timeout_s` stops the ru
 `pace` > 0, live runs, the state of step k+1 goes out no earlier than k+1 steps of dt / pace
 wall seconds after the start: pacing only waits, so what is computed is the same) or
 realtime (paced at `rate` x real time, zero-order hold; a tau older than `tau_timeout_s` is
-replaced by zero). Step 0 waits for `wait_for_subscribers` readers of `state` (and, in
-lockstep, a publisher of `tau`); a state whose answer has not come is resent after
-`resend_after_s`. A ControlForce holding NaN/Inf, or answering another step, is rejected
-and counted. With `actuation:=thrusters` the plant is dps_sim.thrusters.ThrusterPlant (the
-layout of `thrusters_file`), takes `thrusters/command` instead of `tau`, publishes
-`thrusters/state` after every `state` and applies the `faults` parameter (dps_common.faults).
+replaced by zero). Step 0 waits for `wait_for_subscribers` readers of `state` and a
+publisher of `tau` (realtime with wait_for_subscribers 0: for nothing); a state whose
+answer has not come is resent after `resend_after_s`. A ControlForce holding NaN/Inf, or
+answering another step, is rejected and counted. With `actuation:=thrusters` the plant is
+dps_sim.thrusters.ThrusterPlant (the layout of `thrusters_file`), takes `thrusters/command`
+instead of `tau`, publishes `thrusters/state` after every `state` and applies the `faults`
+parameter (dps_common.faults).
 
 Parameters: the plant (dps_sim.plant.PlantConfig: `dt`, `M`, `D`, `tau_max`, `tau_min`,
 `initial_eta`, `initial_nu`, `uncertainty`, `environment.*`; read-only), `thrusters_file`,
@@ -70,7 +71,8 @@ class PlantNodeSettings:
                                     "has not come after this long (wall time)", "s",
                                     min=0.01, max=3600.0, live=True)
     wait_for_subscribers: int = setting(0, "publish step 0 only once `state` has this many "
-                                        "matched subscriptions", min=0, max=100)
+                                        "matched subscriptions (and `tau` a publisher)",
+                                        min=0, max=100)
     start_delay_s: float = setting(0.0, "then wait this long before step 0 (wall time)",
                                    "s", min=0.0, max=60.0)
     tau_timeout_s: float = setting(1.0, "realtime watchdog: largest age of tau in simulated "
@@ -357,12 +359,14 @@ class PlantNode(SuiteNode):
     def _start_missing(self):
         """Return what the start still waits for ('' when nothing).
 
-        Matched subscriptions of `state`, in lockstep a matched publisher of `tau`.
+        Matched subscriptions of `state`, and a matched publisher of `tau`: always in
+        lockstep, in realtime when the run waits for readers (a realtime plant started alone
+        drifts at once).
         """
         have, want = self.pub_state.get_subscription_count(), self.settings.wait_for_subscribers
         if have < want:
             return f"`state` has {have} of {want} subscribers"
-        if self.lockstep and self.sub_tau.get_publisher_count() < 1:
+        if (self.lockstep or want) and self.sub_tau.get_publisher_count() < 1:
             return f"no publisher of `{self.command_topic}` matched"
         return ""
 
