@@ -253,7 +253,7 @@ def test_lockstep_selector_gets_the_longer_deadlines_unless_the_params_file_sets
     from dps_tools.pair import LOCKSTEP_DEADLINES, selector_command
 
     def cmd(rate, params=None):          # run_case's ROS arguments hold the --params file
-        args = SimpleNamespace(observer=False, params=params, rate=rate)
+        args = SimpleNamespace(observer=False, rate=rate)
         ros = ["--ros-args", *(["--params-file", params] if params else [])]
         return selector_command(lambda pkg, exe: exe, ros, args, False)[2]
     lock = cmd(None)

@@ -41,12 +41,15 @@ def member(name, *params):
 def others(duration_s):
     """Commands of the selector, the waypoint node and the plant (it waits for 5 readers).
 
-    The selector waits as in run_case's lockstep runs (LOCKSTEP_DEADLINES): with the
-    realtime 0.3 s a stalled process of a loaded machine can change over with no fault.
+    The selector's is run_case's lockstep command (pair.selector_command: its
+    LOCKSTEP_DEADLINES): with the realtime 0.3 s a stalled process of a loaded machine can
+    change over with no fault.
     """
-    from dps_tools.pair import LOCKSTEP_DEADLINES
-    deadlines = [a for k, v in LOCKSTEP_DEADLINES.items() for a in ("-p", f"{k}:={v}")]
-    return [[executable("dps_control", "command_selector"), "--ros-args", *deadlines],
+    from types import SimpleNamespace
+
+    from dps_tools.pair import selector_command
+    lockstep = SimpleNamespace(observer=False, rate=None)
+    return [selector_command(executable, ["--ros-args"], lockstep, False)[2],
             [executable("dps_control", "waypoint_node"), "--ros-args", "-p", "path:=case1"],
             [executable("dps_sim", "plant_node"), "--ros-args", "-p", f"seed:={SEED}",
              "-p", f"duration_s:={duration_s}", "-p", "wait_for_subscribers:=5"]]
